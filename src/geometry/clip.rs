@@ -1,0 +1,141 @@
+//! Convex polygon clipping (Sutherland–Hodgman) and exact integrals of linear fields over
+//! the clipped polygons. These are the inner kernels of the contact force (SPEC §2.3).
+//!
+//! Polygons are small fixed-size arrays: a triangle clipped by at most 9 planes has at most
+//! 12 vertices, so no allocation happens in the hot loop.
+
+use nalgebra::{Point3, Vector3};
+
+/// Most vertices a clipped polygon can have here (3 + one per clipping plane).
+pub const MAX_VERTS: usize = 16;
+
+/// A convex polygon whose vertices carry `N` coordinates (positions, or barycentric λ).
+#[derive(Clone, Copy, Debug)]
+pub struct Polygon<const N: usize> {
+    pub verts: [[f64; N]; MAX_VERTS],
+    pub len: usize,
+}
+
+impl<const N: usize> Polygon<N> {
+    pub fn triangle(a: [f64; N], b: [f64; N], c: [f64; N]) -> Self {
+        let mut verts = [[0.0; N]; MAX_VERTS];
+        verts[0] = a;
+        verts[1] = b;
+        verts[2] = c;
+        Polygon { verts, len: 3 }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len < 3
+    }
+
+    /// Keeps the part where the linear function `f` is ≥ 0. `f` is evaluated at the vertices
+    /// and interpolated along the cut edges, which is exact for any function linear in the
+    /// vertex coordinates.
+    #[inline]
+    pub fn clip(&self, f: impl Fn(&[f64; N]) -> f64) -> Self {
+        let mut vals = [0.0; MAX_VERTS];
+        for i in 0..self.len {
+            vals[i] = f(&self.verts[i]);
+        }
+        self.clip_with_values(&vals)
+    }
+
+    /// As [`Self::clip`], with the function's values at the vertices given.
+    pub fn clip_with_values(&self, vals: &[f64; MAX_VERTS]) -> Self {
+        let mut out = Polygon { verts: [[0.0; N]; MAX_VERTS], len: 0 };
+        if self.len == 0 {
+            return out;
+        }
+        for i in 0..self.len {
+            let j = if i + 1 == self.len { 0 } else { i + 1 };
+            let (vi, vj) = (vals[i], vals[j]);
+            if vi >= 0.0 {
+                out.push(self.verts[i]);
+            }
+            if (vi >= 0.0) != (vj >= 0.0) {
+                let t = vi / (vi - vj);
+                let mut p = [0.0; N];
+                for k in 0..N {
+                    p[k] = self.verts[i][k] + t * (self.verts[j][k] - self.verts[i][k]);
+                }
+                out.push(p);
+            }
+        }
+        out
+    }
+
+    #[inline]
+    fn push(&mut self, p: [f64; N]) {
+        debug_assert!(self.len < MAX_VERTS);
+        if self.len < MAX_VERTS {
+            self.verts[self.len] = p;
+            self.len += 1;
+        }
+    }
+}
+
+/// Integrals of a linear field φ over a planar convex polygon:
+/// `phi = ∫ φ dΓ` (m²·[φ]), `phi_x = ∫ φ x dΓ` (m³·[φ]), `area = ∫ dΓ` (m²).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PolygonIntegrals {
+    pub phi: f64,
+    pub phi_x: Vector3<f64>,
+    pub area: f64,
+}
+
+impl std::ops::AddAssign for PolygonIntegrals {
+    fn add_assign(&mut self, o: Self) {
+        self.phi += o.phi;
+        self.phi_x += o.phi_x;
+        self.area += o.area;
+    }
+}
+
+/// Exact integrals of a field that is linear on the polygon, given its vertex positions
+/// `x_i` and values `φ_i`. Fan triangulation from vertex 0; on each triangle of area a:
+///   ∫ φ = a (φ_0 + φ_1 + φ_2) / 3,
+///   ∫ φ x = a/12 · [Σ φ_j x_j + (Σ φ_j)(Σ x_j)]   (exact for a product of two linear fields).
+pub fn integrate_linear(xs: &[Point3<f64>], phis: &[f64]) -> PolygonIntegrals {
+    let mut out = PolygonIntegrals::default();
+    if xs.len() < 3 {
+        return out;
+    }
+    let (x0, f0) = (xs[0].coords, phis[0]);
+    for i in 1..xs.len() - 1 {
+        let (x1, x2) = (xs[i].coords, xs[i + 1].coords);
+        let (f1, f2) = (phis[i], phis[i + 1]);
+        let a = 0.5 * (x1 - x0).cross(&(x2 - x0)).norm();
+        let fsum = f0 + f1 + f2;
+        out.area += a;
+        out.phi += a * fsum / 3.0;
+        out.phi_x += (x0 * f0 + x1 * f1 + x2 * f2 + (x0 + x1 + x2) * fsum) * (a / 12.0);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clip_keeps_half_of_a_square_cut_on_its_diagonal_plane() {
+        let tri = Polygon::<3>::triangle([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+        let half = tri.clip(|v| 0.5 - v[0]);
+        let xs: Vec<Point3<f64>> = (0..half.len).map(|i| Point3::from(half.verts[i])).collect();
+        let ones = vec![1.0; xs.len()];
+        // Area of {x ≤ 0.5} in the unit right triangle: 1/2 − (1/2)(1/2)²... = 0.375.
+        let ig = integrate_linear(&xs, &ones);
+        assert!((ig.area - 0.375).abs() < 1e-15);
+    }
+
+    #[test]
+    fn linear_integral_matches_the_triangle_moments() {
+        // φ = x on the unit right triangle: ∫ x = 1/6, ∫ x·x = 1/12, ∫ x·y = 1/24.
+        let xs = [Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)];
+        let ig = integrate_linear(&xs, &[0.0, 1.0, 0.0]);
+        assert!((ig.phi - 1.0 / 6.0).abs() < 1e-15);
+        assert!((ig.phi_x.x - 1.0 / 12.0).abs() < 1e-15);
+        assert!((ig.phi_x.y - 1.0 / 24.0).abs() < 1e-15);
+    }
+}

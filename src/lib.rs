@@ -1,0 +1,25 @@
+//! keelsim: a 3D combined finite–discrete element (FEM–DEM) simulator of ridge-keel
+//! punch-through tests on floating ice rubble. See `SPEC.md` of the project for the method.
+//!
+//! Modules, by concept of the method:
+//! - [`geometry`]: blocks, tetrahedra, mass properties, polygon clipping;
+//! - [`contact`]: the potential contact force, damping, friction, boundaries;
+//! - [`broad_phase`]: parry BVH over blocks and the neighbour list with a safety margin;
+//! - [`dynamics`]: rigid-body state, the integrator, the critical time step;
+//! - [`scene`]: walls, sheet, indenter, buoyancy;
+//! - [`scenario`]: TOML scenario files and their validation;
+//! - [`world`]: the simulation and its step, as one visible stage list;
+//! - [`output`]: CSV and VTK writers;
+//! - [`bench`]: the `keelsim bench` measurements.
+
+pub mod adapter;
+pub mod bench;
+pub mod broad_phase;
+pub mod contact;
+pub mod dynamics;
+pub mod geometry;
+pub mod output;
+pub mod run;
+pub mod scenario;
+pub mod scene;
+pub mod world;

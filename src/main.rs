@@ -1,0 +1,126 @@
+//! The `keelsim` command line: parses arguments, calls the library, reports errors.
+
+use clap::{Parser, Subcommand};
+use keelsim::scenario::{Scenario, DEFAULT_SCENARIO_NAME};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "keelsim", version, about = "FEM–DEM simulator of ridge-keel punch-through tests on floating ice rubble")]
+struct Cli {
+    /// Worker threads (0: one per core). Results do not depend on it.
+    #[arg(long, global = true, default_value_t = 0)]
+    threads: usize,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario file (TOML); without FILE, the built-in default scenario.
+    Run {
+        /// Scenario file. Omit it to run the built-in `scenarios/default.toml`.
+        file: Option<PathBuf>,
+        /// Output folder for blocks.csv, boundaries.csv and the VTK snapshots.
+        #[arg(long, short, default_value = "out")]
+        out: PathBuf,
+        /// Override run.steps (number of steps; 0 writes the initial state only).
+        #[arg(long, conflicts_with = "duration")]
+        steps: Option<u64>,
+        /// Override run.duration_s (simulated seconds).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Measure the contact kernel and whole steps of packed rubbles.
+    Bench {
+        /// Block counts of the packed rubbles to time.
+        #[arg(long, value_delimiter = ',', default_values_t = [1000usize, 2000])]
+        blocks: Vec<usize>,
+        /// Steps per timing window.
+        #[arg(long, default_value_t = 20)]
+        steps: u64,
+        /// Timing windows (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(cli.threads).build_global() {
+        eprintln!("keelsim: cannot start {} threads: {e}", cli.threads);
+        return ExitCode::FAILURE;
+    }
+    match run(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("keelsim: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cmd: Command) -> anyhow::Result<()> {
+    match cmd {
+        Command::Run { file, out, steps, duration, quiet } => {
+            let (mut scenario, name) = match &file {
+                Some(f) => (Scenario::load(f)?, f.display().to_string()),
+                None => (Scenario::default_scenario(), DEFAULT_SCENARIO_NAME.to_string()),
+            };
+            if steps.is_some() || duration.is_some() {
+                scenario.run.steps = steps;
+                scenario.run.duration_s = duration;
+            }
+            let (mut world, settings) = scenario.build(&name)?;
+            for w in &world.warnings {
+                eprintln!("keelsim: {w}");
+            }
+            let tets: usize = world.bodies.shape.iter().map(|&s| world.shapes[s as usize].tets.len()).sum();
+            eprintln!(
+                "keelsim: {name}: {} blocks ({tets} tetrahedra), {} boundaries, dt = {:e} s (critical estimate {:.3e} s), {} steps → {}",
+                world.bodies.len(),
+                world.boundaries.len(),
+                world.numerics.dt,
+                world.critical_step.as_ref().map_or(f64::NAN, |c| c.dt),
+                settings.steps,
+                out.display()
+            );
+            let outcome = keelsim::run::run(&mut world, &settings, &out, !quiet)?;
+            eprintln!(
+                "keelsim: done: {} steps in {:.2} s wall ({:.3} ms/step), {} records, {} VTK snapshots, {} neighbour-list rebuilds",
+                outcome.steps,
+                outcome.wall_time.as_secs_f64(),
+                1e3 * outcome.wall_time.as_secs_f64() / outcome.steps.max(1) as f64,
+                outcome.records,
+                outcome.vtk_files.len(),
+                world.neighbour_rebuilds()
+            );
+            Ok(())
+        }
+        Command::Bench { blocks, steps, repeats } => {
+            println!("keelsim bench on {} threads", rayon::current_num_threads());
+            let (touching, culled) = keelsim::bench::kernel_throughput(20_000);
+            println!("block-pair contact evaluations: touching {:.0} /s, culled early {:.0} /s (median of 7)", touching, culled);
+            for n in blocks {
+                let b = keelsim::bench::step_timing(n, 10, steps, repeats);
+                println!(
+                    "packed rubble: {} blocks, {} tetrahedra, {} candidate pairs, {} active element pairs: median step {:.2} ms; integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
+                    b.blocks,
+                    b.tetrahedra,
+                    b.candidate_pairs,
+                    b.active_element_pairs,
+                    b.median_step * 1e3,
+                    100.0 * b.fractions[0],
+                    100.0 * b.fractions[1],
+                    100.0 * b.fractions[2],
+                    100.0 * b.fractions[3],
+                    100.0 * b.fractions[4]
+                );
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,479 @@
+//! Scenario files: a TOML description of a scene that reads like the experiment (physics,
+//! numerics, pool, sheet, indenter, blocks, run), parsed with serde (unknown keys are
+//! rejected) and validated with errors that name the file, the key, the value and what is
+//! allowed. Every key carries its unit in its name; every default is the one documented in
+//! `dynamics::params`.
+
+use crate::dynamics::{Numerics, Physics};
+use crate::geometry::BlockShape;
+use crate::scene::{Boundary, IndenterMotion};
+use crate::world::{BlockInit, SetupError, World};
+use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use serde::Deserialize;
+use std::path::Path;
+
+/// The scenario built into the binary (`keelsim run` with no file).
+pub const DEFAULT_SCENARIO: &str = include_str!("../scenarios/default.toml");
+/// The name the built-in scenario is reported under.
+pub const DEFAULT_SCENARIO_NAME: &str = "<built-in scenarios/default.toml>";
+
+/// A bad value in a scenario.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {key} = {value}: {allowed}")]
+pub struct ScenarioError {
+    pub file: String,
+    pub key: String,
+    pub value: String,
+    pub allowed: String,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// A name for the outputs.
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(default)]
+    pub run: RunSpec,
+    #[serde(default)]
+    pub physics: PhysicsSpec,
+    #[serde(default)]
+    pub numerics: NumericsSpec,
+    #[serde(default)]
+    pub pool: Option<PoolSpec>,
+    #[serde(default)]
+    pub walls: Vec<WallSpec>,
+    #[serde(default)]
+    pub sheet: Option<SheetSpec>,
+    #[serde(default)]
+    pub indenter: Option<IndenterSpec>,
+    #[serde(default)]
+    pub blocks: Vec<BlockSpec>,
+    #[serde(default)]
+    pub block_lattice: Vec<LatticeSpec>,
+}
+
+/// How long to run and what to write.
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Simulated duration (s). Exactly one of `duration_s` and `steps` may be given; with
+    /// neither, 1 s is run.
+    pub duration_s: Option<f64>,
+    /// Number of steps (0 allowed: writes the initial state only).
+    pub steps: Option<u64>,
+    /// Interval between CSV records (s). Default: 100 records over the run.
+    pub output_interval_s: Option<f64>,
+    /// Interval between VTK snapshots (s). Default (or 0): the first and last state only.
+    pub vtk_interval_s: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicsSpec {
+    pub gravity_m_s2: Option<f64>,
+    pub water_density_kg_m3: Option<f64>,
+    pub ice_density_kg_m3: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsSpec {
+    pub dt_s: Option<f64>,
+    pub penalty_n_m2: Option<f64>,
+    pub damping_n_s_m3: Option<f64>,
+    pub friction: Option<f64>,
+    pub slip_epsilon_m_s: Option<f64>,
+    pub boundary_potential_depth_m: Option<f64>,
+    pub polygon_sides: Option<usize>,
+    pub neighbour_margin_m: Option<f64>,
+    pub allow_dt_above_estimate: Option<bool>,
+    pub max_speed_m_s: Option<f64>,
+}
+
+/// A square pool of side `side_m` centred on the y axis: four frictionless walls.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct PoolSpec {
+    pub side_m: f64,
+    #[serde(default)]
+    pub friction: Option<f64>,
+}
+
+/// A fixed plane; the solid lies on the side opposite `normal` (which points into the pool).
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    pub name: Option<String>,
+    pub point_m: [f64; 3],
+    pub normal: [f64; 3],
+    #[serde(default)]
+    pub friction: Option<f64>,
+}
+
+/// The level ice sheet: bottom at `bottom_y_m` (default 0), a hole of `hole_radius_m` around
+/// the y axis (default: the indenter's radius, or none without indenter).
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SheetSpec {
+    pub bottom_y_m: Option<f64>,
+    pub hole_radius_m: Option<f64>,
+    pub friction: Option<f64>,
+}
+
+/// The indenter: a vertical cylinder around the y axis, bottom at `bottom_y_m` (= −δ0).
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct IndenterSpec {
+    pub diameter_m: f64,
+    pub bottom_y_m: f64,
+    /// Target speed (m/s); 0 holds it in place. Default 0.
+    pub speed_m_s: Option<f64>,
+    /// Acceleration to the target speed (m/s²). Default 0.025.
+    pub acceleration_m_s2: Option<f64>,
+    /// When the punch starts (s). Default 0.
+    pub start_s: Option<f64>,
+    /// Displacement at which it stops (m). Default 0.7.
+    pub max_displacement_m: Option<f64>,
+    pub friction: Option<f64>,
+}
+
+/// One block: a box (`size_m`) placed with its centroid at `position_m`, or a convex hull of
+/// `vertices_m` given in world coordinates at t = 0.
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct BlockSpec {
+    pub size_m: Option<[f64; 3]>,
+    pub vertices_m: Option<Vec<[f64; 3]>>,
+    pub position_m: Option<[f64; 3]>,
+    /// Rotation as roll (about x), pitch (about y), yaw (about z) in degrees, composed
+    /// R = R_z(yaw) R_y(pitch) R_x(roll).
+    pub rotation_deg: Option<[f64; 3]>,
+    /// Rotation as a unit quaternion [w, x, y, z] (normalised on reading).
+    pub quaternion: Option<[f64; 4]>,
+    pub velocity_m_s: Option<[f64; 3]>,
+    pub angular_velocity_rad_s: Option<[f64; 3]>,
+    pub density_kg_m3: Option<f64>,
+}
+
+/// A regular lattice of equal boxes, optionally tilted at random (seeded).
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct LatticeSpec {
+    pub size_m: [f64; 3],
+    /// Centroid of the first block (m).
+    pub origin_m: [f64; 3],
+    pub count: [usize; 3],
+    /// Centroid spacing along x, y, z (m).
+    pub spacing_m: [f64; 3],
+    /// Largest random tilt about each axis (degrees). Default 0.
+    pub tilt_deg: Option<f64>,
+    /// Seed of the tilts. Default 0.
+    pub seed: Option<u64>,
+    pub density_kg_m3: Option<f64>,
+}
+
+/// Run length and output cadence resolved from a scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSettings {
+    pub name: String,
+    pub steps: u64,
+    /// Steps between CSV records (≥ 1).
+    pub output_every: u64,
+    /// Steps between VTK snapshots (0: first and last only).
+    pub vtk_every: u64,
+}
+
+struct Ctx<'a> {
+    file: &'a str,
+}
+
+impl Ctx<'_> {
+    fn err(&self, key: &str, value: impl std::fmt::Display, allowed: &str) -> ScenarioError {
+        ScenarioError { file: self.file.into(), key: key.into(), value: value.to_string(), allowed: allowed.into() }
+    }
+    fn positive(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, v, "must be a finite number > 0"))
+        }
+    }
+    fn non_negative(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, v, "must be a finite number ≥ 0"))
+        }
+    }
+    fn finite3(&self, key: &str, v: [f64; 3]) -> Result<Vector3<f64>, ScenarioError> {
+        if v.iter().all(|x| x.is_finite()) {
+            Ok(Vector3::from(v))
+        } else {
+            Err(self.err(key, format!("{v:?}"), "every component must be finite"))
+        }
+    }
+    fn friction(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64, ScenarioError> {
+        let v = v.unwrap_or(default);
+        if v.is_finite() && (0.0..=2.0).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(key, v, "must be in [0, 2]"))
+        }
+    }
+}
+
+/// Any failure while loading a scenario.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error("{0}: cannot read: {1}")]
+    Read(String, std::io::Error),
+    #[error("{0}: {1}")]
+    Parse(String, String),
+    #[error(transparent)]
+    Value(#[from] ScenarioError),
+    #[error("{0}: {1}")]
+    Setup(String, SetupError),
+}
+
+impl Scenario {
+    /// Parses TOML text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Self, LoadError> {
+        toml::from_str(text).map_err(|e| LoadError::Parse(file.into(), e.to_string()))
+    }
+
+    /// Reads and parses a scenario file.
+    pub fn load(path: &Path) -> Result<Self, LoadError> {
+        let f = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| LoadError::Read(f.clone(), e))?;
+        Self::parse(&text, &f)
+    }
+
+    /// The built-in default scenario.
+    pub fn default_scenario() -> Self {
+        Self::parse(DEFAULT_SCENARIO, DEFAULT_SCENARIO_NAME).expect("the built-in scenario parses")
+    }
+
+    /// Resolved physics.
+    pub fn physics(&self, file: &str) -> Result<Physics, ScenarioError> {
+        let c = Ctx { file };
+        let d = Physics::default();
+        let p = &self.physics;
+        let phys = Physics {
+            gravity: c.positive("physics.gravity_m_s2", p.gravity_m_s2.unwrap_or(d.gravity))?,
+            water_density: c.positive("physics.water_density_kg_m3", p.water_density_kg_m3.unwrap_or(d.water_density))?,
+            ice_density: c.positive("physics.ice_density_kg_m3", p.ice_density_kg_m3.unwrap_or(d.ice_density))?,
+        };
+        Ok(phys)
+    }
+
+    /// Resolved numerics.
+    pub fn numerics(&self, file: &str) -> Result<Numerics, ScenarioError> {
+        let c = Ctx { file };
+        let d = Numerics::default();
+        let n = &self.numerics;
+        let sides = n.polygon_sides.unwrap_or(d.polygon_sides);
+        if !(8..=1000).contains(&sides) {
+            return Err(c.err("numerics.polygon_sides", sides, "must be an integer in [8, 1000]"));
+        }
+        Ok(Numerics {
+            dt: c.positive("numerics.dt_s", n.dt_s.unwrap_or(d.dt))?,
+            penalty: c.positive("numerics.penalty_n_m2", n.penalty_n_m2.unwrap_or(d.penalty))?,
+            damping: c.non_negative("numerics.damping_n_s_m3", n.damping_n_s_m3.unwrap_or(d.damping))?,
+            friction: c.friction("numerics.friction", n.friction, d.friction)?,
+            slip_epsilon: c.positive("numerics.slip_epsilon_m_s", n.slip_epsilon_m_s.unwrap_or(d.slip_epsilon))?,
+            boundary_potential_depth: c.positive("numerics.boundary_potential_depth_m", n.boundary_potential_depth_m.unwrap_or(d.boundary_potential_depth))?,
+            polygon_sides: sides,
+            neighbour_margin: c.positive("numerics.neighbour_margin_m", n.neighbour_margin_m.unwrap_or(d.neighbour_margin))?,
+            allow_dt_above_estimate: n.allow_dt_above_estimate.unwrap_or(d.allow_dt_above_estimate),
+            max_speed: c.positive("numerics.max_speed_m_s", n.max_speed_m_s.unwrap_or(d.max_speed))?,
+        })
+    }
+
+    /// The boundaries of the scene: pool walls, extra walls, sheet, indenter.
+    pub fn boundaries(&self, file: &str, numerics: &Numerics) -> Result<Vec<Boundary>, ScenarioError> {
+        let c = Ctx { file };
+        let mut out = Vec::new();
+        if let Some(p) = &self.pool {
+            let side = c.positive("pool.side_m", p.side_m)?;
+            let mu = c.friction("pool.friction", p.friction, 0.0)?;
+            for mut w in Boundary::pool_walls(side) {
+                w.friction = mu;
+                out.push(w);
+            }
+        }
+        for (i, w) in self.walls.iter().enumerate() {
+            let key = |k: &str| format!("walls[{i}].{k}");
+            let p = c.finite3(&key("point_m"), w.point_m)?;
+            let n = c.finite3(&key("normal"), w.normal)?;
+            if !(n.norm() > 0.0) {
+                return Err(c.err(&key("normal"), format!("{:?}", w.normal), "must be a non-zero vector"));
+            }
+            let mut b = Boundary::wall(w.name.as_deref().unwrap_or(&format!("wall_{i}")), Point3::from(p), n);
+            b.friction = c.friction(&key("friction"), w.friction, 0.0)?;
+            out.push(b);
+        }
+        let indenter_radius = match &self.indenter {
+            Some(ind) => Some(c.positive("indenter.diameter_m", ind.diameter_m)? / 2.0),
+            None => None,
+        };
+        if let (Some(r), Some(p)) = (indenter_radius, &self.pool) {
+            if 2.0 * r >= p.side_m {
+                return Err(c.err("indenter.diameter_m", 2.0 * r, &format!("must be smaller than pool.side_m = {}", p.side_m)));
+            }
+        }
+        if let Some(s) = &self.sheet {
+            let y = s.bottom_y_m.unwrap_or(0.0);
+            if !y.is_finite() {
+                return Err(c.err("sheet.bottom_y_m", y, "must be finite"));
+            }
+            let hole = c.non_negative("sheet.hole_radius_m", s.hole_radius_m.or(indenter_radius).unwrap_or(0.0))?;
+            if let Some(r) = indenter_radius {
+                if hole < r {
+                    return Err(c.err("sheet.hole_radius_m", hole, &format!("must be ≥ the indenter radius {r} m (the indenter passes through it)")));
+                }
+            }
+            let mut b = Boundary::sheet(y, hole, numerics.polygon_sides);
+            b.friction = c.friction("sheet.friction", s.friction, 0.0)?;
+            out.push(b);
+        }
+        if let (Some(ind), Some(r)) = (&self.indenter, indenter_radius) {
+            let y0 = ind.bottom_y_m;
+            if !y0.is_finite() {
+                return Err(c.err("indenter.bottom_y_m", y0, "must be finite"));
+            }
+            if let Some(s) = &self.sheet {
+                let ys = s.bottom_y_m.unwrap_or(0.0);
+                if y0 > ys {
+                    return Err(c.err("indenter.bottom_y_m", y0, &format!("must be ≤ sheet.bottom_y_m = {ys} (δ0 ≥ 0: the indenter starts at or below the sheet)")));
+                }
+            }
+            let motion = IndenterMotion {
+                start_time: c.non_negative("indenter.start_s", ind.start_s.unwrap_or(0.0))?,
+                speed: c.non_negative("indenter.speed_m_s", ind.speed_m_s.unwrap_or(0.0))?,
+                acceleration: c.positive("indenter.acceleration_m_s2", ind.acceleration_m_s2.unwrap_or(0.025))?,
+                max_displacement: c.non_negative("indenter.max_displacement_m", ind.max_displacement_m.unwrap_or(0.7))?,
+            };
+            let mut b = Boundary::indenter(y0, r, numerics.polygon_sides, motion);
+            b.friction = c.friction("indenter.friction", ind.friction, 0.0)?;
+            out.push(b);
+        }
+        Ok(out)
+    }
+
+    /// Block shapes and initial states.
+    pub fn blocks(&self, file: &str, physics: &Physics) -> Result<(Vec<BlockShape>, Vec<BlockInit>), ScenarioError> {
+        let c = Ctx { file };
+        let mut shapes = Vec::new();
+        let mut inits = Vec::new();
+        for (i, b) in self.blocks.iter().enumerate() {
+            let key = |k: &str| format!("blocks[{i}].{k}");
+            let rho = c.positive(&key("density_kg_m3"), b.density_kg_m3.unwrap_or(physics.ice_density))?;
+            let velocity = c.finite3(&key("velocity_m_s"), b.velocity_m_s.unwrap_or([0.0; 3]))?;
+            let angular_velocity = c.finite3(&key("angular_velocity_rad_s"), b.angular_velocity_rad_s.unwrap_or([0.0; 3]))?;
+            let (shape, position, orientation) = match (&b.size_m, &b.vertices_m) {
+                (Some(size), None) => {
+                    for (k, s) in size.iter().enumerate() {
+                        c.positive(&format!("blocks[{i}].size_m[{k}]"), *s)?;
+                    }
+                    let shape = BlockShape::cuboid(*size, rho).map_err(|e| c.err(&key("size_m"), format!("{size:?}"), &e.to_string()))?;
+                    let pos = b.position_m.ok_or_else(|| c.err(&key("position_m"), "missing", "a box block needs position_m = [x, y, z] (its centroid, m)"))?;
+                    let q = match (b.rotation_deg, b.quaternion) {
+                        (Some(_), Some(_)) => return Err(c.err(&key("quaternion"), "given with rotation_deg", "give one of rotation_deg and quaternion")),
+                        (Some(r), None) => {
+                            let r = c.finite3(&key("rotation_deg"), r)?;
+                            UnitQuaternion::from_euler_angles(r.x.to_radians(), r.y.to_radians(), r.z.to_radians())
+                        }
+                        (None, Some(q)) => {
+                            let qq = Quaternion::new(q[0], q[1], q[2], q[3]);
+                            if !(qq.norm() > 0.0) || q.iter().any(|x| !x.is_finite()) {
+                                return Err(c.err(&key("quaternion"), format!("{q:?}"), "must be a finite non-zero [w, x, y, z]"));
+                            }
+                            UnitQuaternion::from_quaternion(qq)
+                        }
+                        (None, None) => UnitQuaternion::identity(),
+                    };
+                    (shape, c.finite3(&key("position_m"), pos)?, q)
+                }
+                (None, Some(verts)) => {
+                    if b.position_m.is_some() || b.rotation_deg.is_some() || b.quaternion.is_some() {
+                        return Err(c.err(&key("vertices_m"), "given with a pose", "a hull block is placed by its world vertices; drop position_m / rotation_deg / quaternion"));
+                    }
+                    let pts: Vec<Point3<f64>> = verts.iter().map(|v| Point3::new(v[0], v[1], v[2])).collect();
+                    if pts.iter().any(|p| p.iter().any(|x| !x.is_finite())) {
+                        return Err(c.err(&key("vertices_m"), "non-finite", "every coordinate must be finite"));
+                    }
+                    let shape = BlockShape::convex_hull(&pts, rho).map_err(|e| c.err(&key("vertices_m"), format!("{} points", pts.len()), &format!("must enclose a volume ({e})")))?;
+                    let pos = shape.description_centroid;
+                    (shape, pos, UnitQuaternion::identity())
+                }
+                _ => return Err(c.err(&format!("blocks[{i}]"), "size_m and vertices_m", "give exactly one of size_m (a box) and vertices_m (a convex hull)")),
+            };
+            inits.push(BlockInit { shape: shapes.len() as u32, position, orientation, velocity, angular_velocity });
+            shapes.push(shape);
+        }
+        for (i, l) in self.block_lattice.iter().enumerate() {
+            let key = |k: &str| format!("block_lattice[{i}].{k}");
+            let rho = c.positive(&key("density_kg_m3"), l.density_kg_m3.unwrap_or(physics.ice_density))?;
+            for k in 0..3 {
+                c.positive(&format!("block_lattice[{i}].size_m[{k}]"), l.size_m[k])?;
+                c.positive(&format!("block_lattice[{i}].spacing_m[{k}]"), l.spacing_m[k])?;
+            }
+            let tilt = c.non_negative(&key("tilt_deg"), l.tilt_deg.unwrap_or(0.0))?.to_radians();
+            let origin = c.finite3(&key("origin_m"), l.origin_m)?;
+            let shape = BlockShape::cuboid(l.size_m, rho).map_err(|e| c.err(&key("size_m"), format!("{:?}", l.size_m), &e.to_string()))?;
+            let si = shapes.len() as u32;
+            shapes.push(shape);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(l.seed.unwrap_or(0));
+            for iy in 0..l.count[1] {
+                for iz in 0..l.count[2] {
+                    for ix in 0..l.count[0] {
+                        let p = origin + Vector3::new(ix as f64 * l.spacing_m[0], iy as f64 * l.spacing_m[1], iz as f64 * l.spacing_m[2]);
+                        let mut ang = [0.0; 3];
+                        if tilt > 0.0 {
+                            for a in &mut ang {
+                                *a = rng.random_range(-tilt..=tilt);
+                            }
+                        }
+                        let q = UnitQuaternion::from_euler_angles(ang[0], ang[1], ang[2]);
+                        inits.push(BlockInit { shape: si, position: p, orientation: q, velocity: Vector3::zeros(), angular_velocity: Vector3::zeros() });
+                    }
+                }
+            }
+        }
+        Ok((shapes, inits))
+    }
+
+    /// Run length and output cadence for time step `dt`.
+    pub fn run_settings(&self, file: &str, dt: f64) -> Result<RunSettings, ScenarioError> {
+        let c = Ctx { file };
+        let r = &self.run;
+        let steps = match (r.duration_s, r.steps) {
+            (Some(_), Some(_)) => return Err(c.err("run.steps", "given with run.duration_s", "give one of run.duration_s and run.steps")),
+            (Some(d), None) => (c.non_negative("run.duration_s", d)? / dt).round() as u64,
+            (None, Some(s)) => s,
+            (None, None) => (1.0 / dt).round() as u64,
+        };
+        let output_every = match r.output_interval_s {
+            Some(i) => ((c.positive("run.output_interval_s", i)? / dt).round() as u64).max(1),
+            None => (steps / 100).max(1),
+        };
+        let vtk_every = match r.vtk_interval_s {
+            Some(i) => (c.non_negative("run.vtk_interval_s", i)? / dt).round() as u64,
+            None => 0,
+        };
+        Ok(RunSettings { name: self.name.clone().unwrap_or_else(|| "keelsim".into()), steps, output_every, vtk_every })
+    }
+
+    /// Builds the world and the run settings; `file` names the scenario in errors.
+    pub fn build(&self, file: &str) -> Result<(World, RunSettings), LoadError> {
+        let physics = self.physics(file)?;
+        let numerics = self.numerics(file)?;
+        let boundaries = self.boundaries(file, &numerics)?;
+        let (shapes, inits) = self.blocks(file, &physics)?;
+        let settings = self.run_settings(file, numerics.dt)?;
+        let world = World::new(shapes, &inits, boundaries, physics, numerics).map_err(|e| LoadError::Setup(file.into(), e))?;
+        Ok((world, settings))
+    }
+}

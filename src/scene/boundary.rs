@@ -1,0 +1,184 @@
+//! Analytic boundaries: fixed or kinematic solids bounded by planes, with the penalty
+//! potential of SPEC §2.2 carried over to a solid: φ_b(x) = 4 d(x) / h_b, where d is the
+//! depth below the nearest bounding plane and h_b the boundary's *potential depth*
+//! (`Numerics::boundary_potential_depth`, default 0.1 m). Only the boundary's potential is
+//! integrated (one role), so a block face of area A pressed a distance d into a boundary
+//! feels F = 4 s d A / h_b: with h_b = 0.1 m that is the stiffness of two 0.2 m blocks face
+//! to face (4 s d A (1/0.2 + 1/0.2)). The potential is not capped: it keeps rising with depth,
+//! so nothing can tunnel through a wall.
+//!
+//! Circles (the indenter, the sheet's hole) are regular polygons with `polygon_sides` sides
+//! whose area equals the circle's.
+
+use nalgebra::{Point3, Vector3};
+
+/// A plane bounding a solid: inside is where `depth(x) = offset − normal·x ≥ 0`; `normal`
+/// is the solid's outward unit normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    pub normal: Vector3<f64>,
+    pub offset: f64,
+}
+
+impl Plane {
+    /// The plane through `point` bounding a solid whose outward normal is `normal`.
+    pub fn through(point: &Point3<f64>, normal: &Vector3<f64>) -> Self {
+        let n = normal.normalize();
+        Plane { normal: n, offset: n.dot(&point.coords) }
+    }
+    #[inline]
+    pub fn depth(&self, x: &Point3<f64>) -> f64 {
+        self.offset - self.normal.dot(&x.coords)
+    }
+}
+
+/// Prescribed vertical motion of the indenter (SPEC §3): held until `start_time`, then
+/// accelerated at `acceleration` down to `speed`, then moving down at constant speed until
+/// its displacement reaches `max_displacement`, where it stops.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IndenterMotion {
+    /// Time at which the punch starts (s).
+    pub start_time: f64,
+    /// Target speed (m/s, > 0 means downward).
+    pub speed: f64,
+    /// Acceleration to reach it (m/s²).
+    pub acceleration: f64,
+    /// Displacement at which it stops (m).
+    pub max_displacement: f64,
+}
+
+impl IndenterMotion {
+    /// Held in place for ever.
+    pub fn fixed() -> Self {
+        IndenterMotion { start_time: f64::INFINITY, speed: 0.0, acceleration: 1.0, max_displacement: 0.0 }
+    }
+
+    /// Downward displacement δ(t) (m) and downward speed (m/s) at time t.
+    pub fn displacement_and_speed(&self, t: f64) -> (f64, f64) {
+        if !(t > self.start_time) || self.speed <= 0.0 {
+            return (0.0, 0.0);
+        }
+        let tau = t - self.start_time;
+        let t_acc = self.speed / self.acceleration;
+        let (d, v) = if tau < t_acc {
+            (0.5 * self.acceleration * tau * tau, self.acceleration * tau)
+        } else {
+            (0.5 * self.speed * t_acc + self.speed * (tau - t_acc), self.speed)
+        };
+        if d >= self.max_displacement {
+            (self.max_displacement, 0.0)
+        } else {
+            (d, v)
+        }
+    }
+}
+
+/// What kind of solid a boundary is.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BoundaryKind {
+    /// A half-space (pool wall, floor, or any fixed plane).
+    HalfSpace { plane: Plane },
+    /// The level ice sheet: the half-space y ≥ `bottom_y`, with a vertical prismatic hole
+    /// around the y axis (the indenter's plug), bounded by `hole` planes (outward normals of
+    /// the hole prism). Empty `hole` means no hole.
+    Sheet { bottom_y: f64, hole: Vec<Plane>, hole_radius: f64 },
+    /// The indenter: a vertical prism around the y axis, infinite upward, bottom face at
+    /// `bottom_y0 − δ(t)`; `sides` are its side planes at rest (vertical, so they do not move).
+    Indenter { bottom_y0: f64, radius: f64, sides: Vec<Plane>, motion: IndenterMotion },
+}
+
+/// One boundary of the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Boundary {
+    pub name: String,
+    pub kind: BoundaryKind,
+    /// Coulomb friction against blocks (–). The scene's walls, sheet and indenter are
+    /// frictionless (0) unless a scenario says otherwise.
+    pub friction: f64,
+}
+
+/// Side planes of a vertical regular prism around the vertical line through (cx, cz) whose
+/// cross-section area equals π r²: inradius r_in = r √(π / (N tan(π/N))).
+pub fn prism_sides(cx: f64, cz: f64, radius: f64, sides: usize) -> Vec<Plane> {
+    let n = sides as f64;
+    let r_in = radius * (std::f64::consts::PI / (n * (std::f64::consts::PI / n).tan())).sqrt();
+    (0..sides)
+        .map(|g| {
+            let th = 2.0 * std::f64::consts::PI * (g as f64 + 0.5) / n;
+            let m = Vector3::new(th.cos(), 0.0, th.sin());
+            Plane { normal: m, offset: r_in + m.x * cx + m.z * cz }
+        })
+        .collect()
+}
+
+impl Boundary {
+    /// A fixed half-space wall; `normal` points from the wall into the pool.
+    pub fn wall(name: &str, point: Point3<f64>, normal_into_pool: Vector3<f64>) -> Self {
+        Boundary { name: name.into(), kind: BoundaryKind::HalfSpace { plane: Plane::through(&point, &normal_into_pool) }, friction: 0.0 }
+    }
+
+    /// The four walls of a square pool of side `side` centred on the y axis.
+    pub fn pool_walls(side: f64) -> Vec<Self> {
+        let h = side / 2.0;
+        vec![
+            Self::wall("wall_x_min", Point3::new(-h, 0.0, 0.0), Vector3::x()),
+            Self::wall("wall_x_max", Point3::new(h, 0.0, 0.0), -Vector3::x()),
+            Self::wall("wall_z_min", Point3::new(0.0, 0.0, -h), Vector3::z()),
+            Self::wall("wall_z_max", Point3::new(0.0, 0.0, h), -Vector3::z()),
+        ]
+    }
+
+    /// The level ice sheet with its bottom at `bottom_y` and a hole of radius `hole_radius`
+    /// (0: no hole) around the y axis.
+    pub fn sheet(bottom_y: f64, hole_radius: f64, sides: usize) -> Self {
+        let hole = if hole_radius > 0.0 { prism_sides(0.0, 0.0, hole_radius, sides) } else { Vec::new() };
+        Boundary { name: "sheet".into(), kind: BoundaryKind::Sheet { bottom_y, hole, hole_radius }, friction: 0.0 }
+    }
+
+    /// The indenter of radius `radius` around the y axis with its bottom at `bottom_y0` at rest.
+    pub fn indenter(bottom_y0: f64, radius: f64, sides: usize, motion: IndenterMotion) -> Self {
+        Boundary { name: "indenter".into(), kind: BoundaryKind::Indenter { bottom_y0, radius, sides: prism_sides(0.0, 0.0, radius, sides), motion }, friction: 0.0 }
+    }
+
+    /// Velocity of the boundary's material at time t (m/s).
+    pub fn velocity(&self, t: f64) -> Vector3<f64> {
+        match &self.kind {
+            BoundaryKind::Indenter { motion, .. } => Vector3::new(0.0, -motion.displacement_and_speed(t).1, 0.0),
+            _ => Vector3::zeros(),
+        }
+    }
+
+    /// The point about which the boundary's torque is reported (m).
+    pub fn reference_point(&self, t: f64) -> Point3<f64> {
+        match &self.kind {
+            BoundaryKind::HalfSpace { plane } => Point3::from(plane.normal * plane.offset),
+            BoundaryKind::Sheet { bottom_y, .. } => Point3::new(0.0, *bottom_y, 0.0),
+            BoundaryKind::Indenter { .. } => Point3::new(0.0, self.indenter_bottom(t).unwrap_or(0.0), 0.0),
+        }
+    }
+
+    /// Current bottom height of an indenter (m); `None` for other boundaries.
+    pub fn indenter_bottom(&self, t: f64) -> Option<f64> {
+        match &self.kind {
+            BoundaryKind::Indenter { bottom_y0, motion, .. } => Some(bottom_y0 - motion.displacement_and_speed(t).0),
+            _ => None,
+        }
+    }
+
+    /// Can a block with world bounding box [lo, hi] touch this boundary at time t?
+    pub fn may_touch(&self, lo: &Point3<f64>, hi: &Point3<f64>, t: f64) -> bool {
+        match &self.kind {
+            BoundaryKind::HalfSpace { plane } => {
+                // Deepest corner of the box below the plane.
+                let n = plane.normal;
+                let corner = Point3::new(if n.x > 0.0 { hi.x } else { lo.x }, if n.y > 0.0 { hi.y } else { lo.y }, if n.z > 0.0 { hi.z } else { lo.z });
+                plane.depth(&corner) >= 0.0
+            }
+            BoundaryKind::Sheet { bottom_y, .. } => hi.y >= *bottom_y,
+            BoundaryKind::Indenter { radius, .. } => {
+                let r = radius * 1.1; // the polygon's circumradius is below 1.1 r for ≥ 8 sides
+                hi.y >= self.indenter_bottom(t).unwrap() && lo.x <= r && hi.x >= -r && lo.z <= r && hi.z >= -r
+            }
+        }
+    }
+}

@@ -1,0 +1,365 @@
+//! The simulation: blocks, boundaries and parameters, and the time step as one visible
+//! sequence of stages (in the manner of Munjiza's Y code):
+//!
+//! 1. half kick with the forces of the last evaluation (v, L += ½ Δt F, T);
+//! 2. drift (x += Δt v; free rotation of the orientation), advance time;
+//! 3. geometry: world vertices and bounding boxes of the blocks;
+//! 4. broad phase: the neighbour list (rebuilt only when the margin is used up);
+//! 5. contact: block pairs and block–boundary contacts, in parallel, reduced in a fixed
+//!    order so the result does not depend on the thread count; plus buoyancy;
+//! 6. half kick with the new forces;
+//! 7. stability check (finite state, speeds below `Numerics::max_speed`).
+//!
+//! Damping and friction in stage 5 see the half-step velocities of stage 1.
+
+use crate::broad_phase::NeighbourList;
+use crate::contact::{block_boundary, block_pair, BodyView, BoundaryWrench, ContactLaw, FaceSet, PairScratch, PairWrench};
+use crate::dynamics::stability::{critical_time_step, CriticalStep};
+use crate::dynamics::{integrator, Bodies, Numerics, Physics};
+use crate::geometry::BlockShape;
+use crate::scene::buoyancy::buoyancy;
+use crate::scene::Boundary;
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Initial state of one block.
+#[derive(Clone, Debug)]
+pub struct BlockInit {
+    /// Index into the scene's shapes.
+    pub shape: u32,
+    /// Centroid position (m).
+    pub position: Vector3<f64>,
+    /// Orientation of the frame the shape was described in (body → world).
+    pub orientation: UnitQuaternion<f64>,
+    /// Centroid velocity (m/s).
+    pub velocity: Vector3<f64>,
+    /// Angular velocity, world frame (rad/s).
+    pub angular_velocity: Vector3<f64>,
+}
+
+/// Why a world could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    #[error("numerics.dt_s = {dt:e} s exceeds the critical time step estimate {} s (s = {penalty:e} N/m², c = {damping:e} N s/m³, set by block shape {}); use dt_s ≤ {:.3e} or set numerics.allow_dt_above_estimate = true to run anyway", .estimate.dt, .estimate.shape, .estimate.dt)]
+    TimeStepTooLarge { dt: f64, penalty: f64, damping: f64, estimate: CriticalStep },
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// A run that went unstable: what was seen, and where.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("the run became unstable at t = {time:.6} s (step {step}): block {block} {what}. Records written up to this point are kept. Lower numerics.dt_s (critical estimate {dt_estimate:.3e} s), or raise numerics.damping_n_s_m3.")]
+pub struct Instability {
+    pub time: f64,
+    pub step: u64,
+    pub block: usize,
+    pub what: String,
+    pub dt_estimate: f64,
+}
+
+/// Wall time spent in each stage since the world was made.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageTimings {
+    pub integration: Duration,
+    pub geometry: Duration,
+    pub broad_phase: Duration,
+    pub block_contacts: Duration,
+    pub boundary_contacts: Duration,
+}
+
+/// Counts from the last force evaluation.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StepStats {
+    pub candidate_pairs: usize,
+    pub tested_element_pairs: u64,
+    pub active_element_pairs: u64,
+    pub active_boundary_elements: u64,
+}
+
+/// The simulation state and its parameters.
+pub struct World {
+    pub shapes: Vec<BlockShape>,
+    pub bodies: Bodies,
+    pub boundaries: Vec<Boundary>,
+    pub physics: Physics,
+    pub numerics: Numerics,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step_count: u64,
+    /// The critical time-step estimate for this world.
+    pub critical_step: Option<CriticalStep>,
+    /// Warnings raised while setting up (e.g. Δt above the estimate with the override).
+    pub warnings: Vec<String>,
+    /// Net force of the blocks on each boundary (N), last evaluation.
+    pub boundary_force: Vec<Vector3<f64>>,
+    /// Torque of the blocks on each boundary about its reference point (N m).
+    pub boundary_torque: Vec<Vector3<f64>>,
+    pub timings: StageTimings,
+    pub stats: StepStats,
+    /// Which faces the contact kernel clips (the solver always uses `Boundary`).
+    pub faces: FaceSet,
+    buoyancy: Vec<Vector3<f64>>,
+    neighbours: NeighbourList,
+    vertex_offset: Vec<usize>,
+    world_vertices: Vec<Point3<f64>>,
+    aabbs: Vec<(Point3<f64>, Point3<f64>)>,
+    radius: Vec<f64>,
+    pair_results: Vec<PairWrench>,
+    boundary_results: Vec<BoundaryWrench>,
+    total_force: Vec<Vector3<f64>>,
+    total_torque: Vec<Vector3<f64>>,
+}
+
+impl World {
+    /// Sets up a world and evaluates the forces of the initial state. Refuses a Δt above
+    /// the critical estimate unless `numerics.allow_dt_above_estimate` is set.
+    pub fn new(shapes: Vec<BlockShape>, blocks: &[BlockInit], boundaries: Vec<Boundary>, physics: Physics, numerics: Numerics) -> Result<Self, SetupError> {
+        let mut bodies = Bodies::default();
+        for (j, b) in blocks.iter().enumerate() {
+            let sh = shapes.get(b.shape as usize).ok_or_else(|| SetupError::Invalid(format!("block {j} names shape {} but there are {} shapes", b.shape, shapes.len())))?;
+            bodies.push(b.shape, sh, b.position, b.orientation * sh.principal_rotation, b.velocity, b.angular_velocity);
+        }
+        let critical_step = critical_time_step(&shapes, numerics.penalty, numerics.damping, numerics.boundary_potential_depth);
+        let mut warnings = Vec::new();
+        if let Some(est) = &critical_step {
+            if numerics.dt > est.dt && !blocks.is_empty() {
+                if numerics.allow_dt_above_estimate {
+                    warnings.push(format!("warning: dt_s = {:e} s is above the critical time step estimate {:.3e} s; the run may go unstable", numerics.dt, est.dt));
+                } else {
+                    return Err(SetupError::TimeStepTooLarge { dt: numerics.dt, penalty: numerics.penalty, damping: numerics.damping, estimate: est.clone() });
+                }
+            }
+        }
+        let buoy = bodies.shape.iter().map(|&s| buoyancy(physics.water_density, shapes[s as usize].density, shapes[s as usize].volume, physics.gravity)).collect();
+        let mut vertex_offset = Vec::with_capacity(bodies.len() + 1);
+        let mut off = 0;
+        for &s in &bodies.shape {
+            vertex_offset.push(off);
+            off += shapes[s as usize].vertices.len();
+        }
+        vertex_offset.push(off);
+        let radius = bodies.shape.iter().map(|&s| shapes[s as usize].bounding_radius).collect();
+        let n = bodies.len();
+        let nb = boundaries.len();
+        let mut w = World {
+            shapes,
+            bodies,
+            boundaries,
+            physics,
+            numerics,
+            time: 0.0,
+            step_count: 0,
+            critical_step,
+            warnings,
+            boundary_force: vec![Vector3::zeros(); nb],
+            boundary_torque: vec![Vector3::zeros(); nb],
+            timings: StageTimings::default(),
+            stats: StepStats::default(),
+            faces: FaceSet::Boundary,
+            buoyancy: buoy,
+            neighbours: NeighbourList::new(numerics.neighbour_margin),
+            vertex_offset,
+            world_vertices: vec![Point3::origin(); off],
+            aabbs: vec![(Point3::origin(), Point3::origin()); n],
+            radius,
+            pair_results: Vec::new(),
+            boundary_results: vec![BoundaryWrench::default(); n * nb],
+            total_force: vec![Vector3::zeros(); n],
+            total_torque: vec![Vector3::zeros(); n],
+        };
+        w.update_geometry();
+        w.neighbours.update(&w.bodies.position, &w.bodies.orientation, &w.radius, &w.aabbs);
+        w.compute_forces();
+        Ok(w)
+    }
+
+    /// The contact law of block–block contacts.
+    pub fn contact_law(&self) -> ContactLaw {
+        ContactLaw { penalty: self.numerics.penalty, damping: self.numerics.damping, friction: self.numerics.friction, slip_epsilon: self.numerics.slip_epsilon }
+    }
+
+    /// One time step (see the module docs for the stages).
+    pub fn step(&mut self) -> Result<(), Instability> {
+        let dt = self.numerics.dt;
+        let t0 = Instant::now();
+        integrator::kick(&mut self.bodies, &self.total_force, &self.total_torque, 0.5 * dt);
+        integrator::drift(&mut self.bodies, dt);
+        self.time = (self.step_count + 1) as f64 * dt;
+        self.step_count += 1;
+        let t1 = Instant::now();
+        self.timings.integration += t1 - t0;
+        self.update_geometry();
+        let t2 = Instant::now();
+        self.timings.geometry += t2 - t1;
+        self.neighbours.update(&self.bodies.position, &self.bodies.orientation, &self.radius, &self.aabbs);
+        self.timings.broad_phase += t2.elapsed();
+        self.compute_forces();
+        let t3 = Instant::now();
+        integrator::kick(&mut self.bodies, &self.total_force, &self.total_torque, 0.5 * dt);
+        self.timings.integration += t3.elapsed();
+        self.check_stability()
+    }
+
+    /// Stage 3: world vertices and boxes of every block (sequential: a few matrix–vector
+    /// products per block, small beside the contact stage).
+    fn update_geometry(&mut self) {
+        let (shapes, bodies) = (&self.shapes, &self.bodies);
+        for j in 0..bodies.len() {
+            let sh = &shapes[bodies.shape[j] as usize];
+            let (r, c) = (&bodies.rotation[j], &bodies.position[j]);
+            let verts = &mut self.world_vertices[self.vertex_offset[j]..self.vertex_offset[j + 1]];
+            let mut lo = Point3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
+            let mut hi = -lo;
+            for (w, p) in verts.iter_mut().zip(&sh.vertices) {
+                *w = Point3::from(r * p.coords + c);
+                lo = lo.inf(w);
+                hi = hi.sup(w);
+            }
+            self.aabbs[j] = (lo, hi);
+        }
+    }
+
+    fn view(&self, j: usize) -> BodyView<'_> {
+        let b = &self.bodies;
+        BodyView { shape: &self.shapes[b.shape[j] as usize], position: b.position[j], rotation: b.rotation[j], velocity: b.velocity[j], omega: b.angular_velocity(j) }
+    }
+
+    /// Stage 5: all contact forces and buoyancy.
+    fn compute_forces(&mut self) {
+        let t0 = Instant::now();
+        let law = self.contact_law();
+        let faces = self.faces;
+        let mut results = std::mem::take(&mut self.pair_results);
+        {
+            let this = &*self;
+            this.neighbours
+                .pairs()
+                .par_iter()
+                .map_init(PairScratch::default, |scratch, &(i, j)| block_pair(&law, &this.view(i as usize), &this.view(j as usize), faces, scratch))
+                .collect_into_vec(&mut results);
+        }
+        self.pair_results = results;
+        let t1 = Instant::now();
+        self.timings.block_contacts += t1 - t0;
+        let nb = self.boundaries.len();
+        if nb > 0 {
+            let mut results = std::mem::take(&mut self.boundary_results);
+            let this = &*self;
+            results.par_chunks_mut(nb).enumerate().for_each(|(j, out)| {
+                let (lo, hi) = &this.aabbs[j];
+                let verts = &this.world_vertices[this.vertex_offset[j]..this.vertex_offset[j + 1]];
+                for (k, bd) in this.boundaries.iter().enumerate() {
+                    out[k] = if bd.may_touch(lo, hi, this.time) {
+                        block_boundary(&law, &this.view(j), verts, bd, this.time, this.numerics.boundary_potential_depth)
+                    } else {
+                        BoundaryWrench::default()
+                    };
+                }
+            });
+            self.boundary_results = results;
+        }
+        self.timings.boundary_contacts += t1.elapsed();
+
+        // Deterministic reduction, in pair and block order.
+        let b = &mut self.bodies;
+        for f in b.contact_force.iter_mut().chain(b.contact_torque.iter_mut()) {
+            *f = Vector3::zeros();
+        }
+        let mut stats = StepStats { candidate_pairs: self.pair_results.len(), ..Default::default() };
+        for (w, &(i, j)) in self.pair_results.iter().zip(self.neighbours.pairs()) {
+            stats.tested_element_pairs += w.tested_element_pairs as u64;
+            if w.active_element_pairs == 0 {
+                continue;
+            }
+            stats.active_element_pairs += w.active_element_pairs as u64;
+            b.contact_force[i as usize] += w.force;
+            b.contact_force[j as usize] -= w.force;
+            b.contact_torque[i as usize] += w.torque_a;
+            b.contact_torque[j as usize] += w.torque_b;
+        }
+        for f in self.boundary_force.iter_mut().chain(self.boundary_torque.iter_mut()) {
+            *f = Vector3::zeros();
+        }
+        if nb > 0 {
+            for (j, ws) in self.boundary_results.chunks(nb).enumerate() {
+                for (k, w) in ws.iter().enumerate() {
+                    if w.active_elements == 0 {
+                        continue;
+                    }
+                    stats.active_boundary_elements += w.active_elements as u64;
+                    b.contact_force[j] += w.force;
+                    b.contact_torque[j] += w.torque;
+                    self.boundary_force[k] -= w.force;
+                    self.boundary_torque[k] += w.torque_on_boundary;
+                }
+            }
+        }
+        for j in 0..b.len() {
+            self.total_force[j] = b.contact_force[j] + self.buoyancy[j];
+            self.total_torque[j] = b.contact_torque[j];
+        }
+        self.stats = stats;
+    }
+
+    /// Stage 7: stop on a non-finite state or a block faster than `max_speed`.
+    fn check_stability(&self) -> Result<(), Instability> {
+        let b = &self.bodies;
+        for j in 0..b.len() {
+            let v = b.velocity[j].norm();
+            let w = b.angular_velocity(j).norm();
+            let speed = v + w * self.radius[j];
+            let finite = b.position[j].iter().chain(b.velocity[j].iter()).chain(b.angular_momentum[j].iter()).all(|x| x.is_finite()) && b.orientation[j].coords.iter().all(|x| x.is_finite());
+            if !finite || !(speed <= self.numerics.max_speed) {
+                let what = if finite { format!("moves at {speed:.3} m/s, above numerics.max_speed_m_s = {} m/s", self.numerics.max_speed) } else { "has a non-finite position or velocity (NaN)".to_string() };
+                return Err(Instability { time: self.time, step: self.step_count, block: j, what, dt_estimate: self.critical_step.as_ref().map_or(f64::NAN, |c| c.dt) });
+            }
+        }
+        Ok(())
+    }
+
+    /// Buoyancy force on block j (N).
+    pub fn buoyancy(&self, j: usize) -> Vector3<f64> {
+        self.buoyancy[j]
+    }
+
+    /// Total kinetic energy of the blocks (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        (0..self.bodies.len()).map(|j| self.bodies.kinetic_energy(j)).sum()
+    }
+
+    /// Total linear momentum (kg m/s).
+    pub fn linear_momentum(&self) -> Vector3<f64> {
+        (0..self.bodies.len()).map(|j| self.bodies.velocity[j] * self.bodies.mass[j]).sum()
+    }
+
+    /// Total angular momentum about the world origin (kg m²/s).
+    pub fn angular_momentum(&self) -> Vector3<f64> {
+        let b = &self.bodies;
+        (0..b.len()).map(|j| b.angular_momentum[j] + b.position[j].cross(&(b.velocity[j] * b.mass[j]))).sum()
+    }
+
+    /// World vertices of block j (m), as of the last geometry update.
+    pub fn block_vertices(&self, j: usize) -> &[Point3<f64>] {
+        &self.world_vertices[self.vertex_offset[j]..self.vertex_offset[j + 1]]
+    }
+
+    /// Number of neighbour-list rebuilds so far.
+    pub fn neighbour_rebuilds(&self) -> u64 {
+        self.neighbours.rebuilds
+    }
+
+    /// Re-evaluates the forces of the current state (after the state was edited by hand).
+    pub fn refresh(&mut self) {
+        self.update_geometry();
+        self.neighbours = NeighbourList::new(self.numerics.neighbour_margin);
+        self.neighbours.update(&self.bodies.position, &self.bodies.orientation, &self.radius, &self.aabbs);
+        self.compute_forces();
+    }
+
+    /// Index of the boundary named `name`.
+    pub fn boundary_index(&self, name: &str) -> Option<usize> {
+        self.boundaries.iter().position(|b| b.name == name)
+    }
+}
