@@ -30,7 +30,7 @@ pub fn aabb(mins: &Point3<f64>, maxs: &Point3<f64>) -> Aabb {
 /// triangles (indices into the returned vertices).
 pub fn convex_hull(points: &[Point3<f64>]) -> Result<(Vec<Point3<f64>>, Vec<[u32; 3]>), String> {
     let pts: Vec<GlamVector> = points.iter().map(|p| to_parry(&p.coords)).collect();
-    let (verts, tris) = parry3d_f64::transformation::try_convex_hull(&pts)
-        .map_err(|e| format!("convex hull failed: {e:?}"))?;
+    let (verts, tris) =
+        parry3d_f64::transformation::try_convex_hull(&pts).map_err(|e| format!("convex hull failed: {e:?}"))?;
     Ok((verts.into_iter().map(|v| Point3::from(from_parry(v))).collect(), tris))
 }

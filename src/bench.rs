@@ -39,9 +39,23 @@ pub fn packed_rubble(n: usize, seed: u64, numerics: Numerics) -> World {
                 }
                 let shape = BlockShape::cuboid([cell + 0.001, 0.2, cell + 0.001], 920.0).unwrap();
                 let tilt = 0.1f64.to_radians();
-                let q = UnitQuaternion::from_euler_angles(rng.random_range(-tilt..tilt), rng.random_range(-tilt..tilt), rng.random_range(-tilt..tilt));
-                let pos = Vector3::new((ix as f64 + 0.5) * cell - pool / 2.0 + 0.2, -0.0995 - iy as f64 * 0.199, (iz as f64 + 0.5) * cell - pool / 2.0 + 0.2);
-                inits.push(BlockInit { shape: shapes.len() as u32, position: pos, orientation: q, velocity: Vector3::zeros(), angular_velocity: Vector3::zeros() });
+                let q = UnitQuaternion::from_euler_angles(
+                    rng.random_range(-tilt..tilt),
+                    rng.random_range(-tilt..tilt),
+                    rng.random_range(-tilt..tilt),
+                );
+                let pos = Vector3::new(
+                    (ix as f64 + 0.5) * cell - pool / 2.0 + 0.2,
+                    -0.0995 - iy as f64 * 0.199,
+                    (iz as f64 + 0.5) * cell - pool / 2.0 + 0.2,
+                );
+                inits.push(BlockInit {
+                    shape: shapes.len() as u32,
+                    position: pos,
+                    orientation: q,
+                    velocity: Vector3::zeros(),
+                    angular_velocity: Vector3::zeros(),
+                });
                 shapes.push(shape);
             }
         }
@@ -55,7 +69,12 @@ pub fn packed_rubble(n: usize, seed: u64, numerics: Numerics) -> World {
 /// face with a small random tilt (touching) and (b) two boxes whose bounding spheres are
 /// close but whose boxes do not overlap after transformation (culled early).
 pub fn kernel_throughput(samples: usize) -> (f64, f64) {
-    let law = ContactLaw { penalty: 1e7, damping: 6e4, friction: 0.3, slip_epsilon: 1e-3 };
+    let law = ContactLaw {
+        penalty: 1e7,
+        damping: 6e4,
+        friction: 0.3,
+        slip_epsilon: 1e-3,
+    };
     let sh = BlockShape::cuboid([1.1, 0.2, 1.1], 920.0).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let mut scratch = PairScratch::default();
@@ -63,18 +82,35 @@ pub fn kernel_throughput(samples: usize) -> (f64, f64) {
         let views: Vec<(Matrix3<f64>, Vector3<f64>)> = (0..64)
             .map(|_| {
                 let t = 2f64.to_radians();
-                let q = UnitQuaternion::from_euler_angles(rng.random_range(-t..t), rng.random_range(-t..t), rng.random_range(-t..t));
-                (q.to_rotation_matrix().into_inner(), Vector3::new(rng.random_range(-0.3..0.3), 0.2 + gap, rng.random_range(-0.3..0.3)))
+                let q = UnitQuaternion::from_euler_angles(
+                    rng.random_range(-t..t),
+                    rng.random_range(-t..t),
+                    rng.random_range(-t..t),
+                );
+                (
+                    q.to_rotation_matrix().into_inner(),
+                    Vector3::new(rng.random_range(-0.3..0.3), 0.2 + gap, rng.random_range(-0.3..0.3)),
+                )
             })
             .collect();
-        let a = BodyView { shape: &sh, position: Vector3::zeros(), rotation: Matrix3::identity(), velocity: Vector3::zeros(), omega: Vector3::zeros() };
+        let a = BodyView {
+            shape: &sh,
+            position: Vector3::zeros(),
+            rotation: Matrix3::identity(),
+            velocity: Vector3::zeros(),
+            omega: Vector3::zeros(),
+        };
         let mut rates = Vec::new();
         for _ in 0..7 {
             let t0 = Instant::now();
             let mut acc = 0.0;
             for i in 0..samples {
                 let (r, p) = views[i % views.len()];
-                let b = BodyView { rotation: r, position: p, ..a };
+                let b = BodyView {
+                    rotation: r,
+                    position: p,
+                    ..a
+                };
                 acc += block_pair(&law, &a, &b, FaceSet::Boundary, &mut scratch).force.y;
             }
             std::hint::black_box(acc);
@@ -100,7 +136,14 @@ pub struct StepBench {
 
 /// Times `steps` steps (after `warmup`) of a packed rubble of `n` blocks, `repeats` times.
 pub fn step_timing(n: usize, warmup: u64, steps: u64, repeats: usize) -> StepBench {
-    let mut w = packed_rubble(n, 11, Numerics { dt: 1e-4, ..Numerics::default() });
+    let mut w = packed_rubble(
+        n,
+        11,
+        Numerics {
+            dt: 1e-4,
+            ..Numerics::default()
+        },
+    );
     for _ in 0..warmup {
         w.step().expect("bench rubble stays stable");
     }

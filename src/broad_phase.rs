@@ -25,7 +25,14 @@ pub struct NeighbourList {
 
 impl NeighbourList {
     pub fn new(margin: f64) -> Self {
-        NeighbourList { margin, pairs: Vec::new(), ref_position: Vec::new(), ref_orientation: Vec::new(), workspace: BvhWorkspace::default(), rebuilds: 0 }
+        NeighbourList {
+            margin,
+            pairs: Vec::new(),
+            ref_position: Vec::new(),
+            ref_orientation: Vec::new(),
+            workspace: BvhWorkspace::default(),
+            rebuilds: 0,
+        }
     }
 
     /// The candidate pairs (i < j), sorted.
@@ -36,7 +43,13 @@ impl NeighbourList {
     /// Rebuilds the list if some pair of blocks may have moved into contact since the last
     /// build. `aabbs` are the blocks' current world boxes, `radius` their bounding radii.
     /// Returns whether it rebuilt.
-    pub fn update(&mut self, position: &[Vector3<f64>], orientation: &[UnitQuaternion<f64>], radius: &[f64], aabbs: &[(Point3<f64>, Point3<f64>)]) -> bool {
+    pub fn update(
+        &mut self,
+        position: &[Vector3<f64>],
+        orientation: &[UnitQuaternion<f64>],
+        radius: &[f64],
+        aabbs: &[(Point3<f64>, Point3<f64>)],
+    ) -> bool {
         let n = position.len();
         if self.ref_position.len() == n && n > 0 {
             let (mut first, mut second) = (0.0f64, 0.0f64);
@@ -60,9 +73,17 @@ impl NeighbourList {
         true
     }
 
-    fn rebuild(&mut self, position: &[Vector3<f64>], orientation: &[UnitQuaternion<f64>], aabbs: &[(Point3<f64>, Point3<f64>)]) {
+    fn rebuild(
+        &mut self,
+        position: &[Vector3<f64>],
+        orientation: &[UnitQuaternion<f64>],
+        aabbs: &[(Point3<f64>, Point3<f64>)],
+    ) {
         let half = Vector3::repeat(self.margin / 2.0);
-        let boxes: Vec<_> = aabbs.iter().map(|(lo, hi)| adapter::aabb(&(lo - half), &(hi + half))).collect();
+        let boxes: Vec<_> = aabbs
+            .iter()
+            .map(|(lo, hi)| adapter::aabb(&(lo - half), &(hi + half)))
+            .collect();
         self.pairs.clear();
         if boxes.len() > 1 {
             let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &boxes);
@@ -92,7 +113,11 @@ mod tests {
         let n = 300;
         let mut aabbs = Vec::new();
         for _ in 0..n {
-            let c = Point3::new(rng.random_range(0.0..10.0), rng.random_range(0.0..3.0), rng.random_range(0.0..10.0));
+            let c = Point3::new(
+                rng.random_range(0.0..10.0),
+                rng.random_range(0.0..3.0),
+                rng.random_range(0.0..10.0),
+            );
             let e = Vector3::new(rng.random_range(0.1..0.8), 0.1, rng.random_range(0.1..0.8));
             aabbs.push((c - e, c + e));
         }

@@ -6,7 +6,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "keelsim", version, about = "FEM–DEM simulator of ridge-keel punch-through tests on floating ice rubble")]
+#[command(
+    name = "keelsim",
+    version,
+    about = "FEM–DEM simulator of ridge-keel punch-through tests on floating ice rubble"
+)]
 struct Cli {
     /// Worker threads (0: one per core). Results do not depend on it.
     #[arg(long, global = true, default_value_t = 0)]
@@ -65,7 +69,13 @@ fn main() -> ExitCode {
 
 fn run(cmd: Command) -> anyhow::Result<()> {
     match cmd {
-        Command::Run { file, out, steps, duration, quiet } => {
+        Command::Run {
+            file,
+            out,
+            steps,
+            duration,
+            quiet,
+        } => {
             let (mut scenario, name) = match &file {
                 Some(f) => (Scenario::load(f)?, f.display().to_string()),
                 None => (Scenario::default_scenario(), DEFAULT_SCENARIO_NAME.to_string()),
@@ -78,7 +88,12 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             for w in &world.warnings {
                 eprintln!("keelsim: {w}");
             }
-            let tets: usize = world.bodies.shape.iter().map(|&s| world.shapes[s as usize].tets.len()).sum();
+            let tets: usize = world
+                .bodies
+                .shape
+                .iter()
+                .map(|&s| world.shapes[s as usize].tets.len())
+                .sum();
             eprintln!(
                 "keelsim: {name}: {} blocks ({tets} tetrahedra), {} boundaries, dt = {:e} s (critical estimate {:.3e} s), {} steps → {}",
                 world.bodies.len(),
@@ -103,7 +118,10 @@ fn run(cmd: Command) -> anyhow::Result<()> {
         Command::Bench { blocks, steps, repeats } => {
             println!("keelsim bench on {} threads", rayon::current_num_threads());
             let (touching, culled) = keelsim::bench::kernel_throughput(20_000);
-            println!("block-pair contact evaluations: touching {:.0} /s, culled early {:.0} /s (median of 7)", touching, culled);
+            println!(
+                "block-pair contact evaluations: touching {:.0} /s, culled early {:.0} /s (median of 7)",
+                touching, culled
+            );
             for n in blocks {
                 let b = keelsim::bench::step_timing(n, 10, steps, repeats);
                 println!(

@@ -25,15 +25,34 @@ impl Recorder {
         std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
         let open = |name: &str| -> io::Result<csv::Writer<BufWriter<File>>> {
             let p = dir.join(name);
-            Ok(csv::Writer::from_writer(BufWriter::new(File::create(&p).map_err(|e| io_err(&p, e))?)))
+            Ok(csv::Writer::from_writer(BufWriter::new(
+                File::create(&p).map_err(|e| io_err(&p, e))?,
+            )))
         };
         let mut blocks = open("blocks.csv")?;
         blocks.write_record([
-            "time_s", "step", "block", "x_m", "y_m", "z_m", "qw", "qx", "qy", "qz", "vx_m_s", "vy_m_s", "vz_m_s", "wx_rad_s", "wy_rad_s", "wz_rad_s", "fx_n", "fy_n", "fz_n", "tx_n_m", "ty_n_m", "tz_n_m",
+            "time_s", "step", "block", "x_m", "y_m", "z_m", "qw", "qx", "qy", "qz", "vx_m_s", "vy_m_s", "vz_m_s",
+            "wx_rad_s", "wy_rad_s", "wz_rad_s", "fx_n", "fy_n", "fz_n", "tx_n_m", "ty_n_m", "tz_n_m",
         ])?;
         let mut boundaries = open("boundaries.csv")?;
-        boundaries.write_record(["time_s", "step", "boundary", "fx_n", "fy_n", "fz_n", "tx_n_m", "ty_n_m", "tz_n_m", "indenter_displacement_m"])?;
-        Ok(Recorder { dir: dir.to_path_buf(), blocks, boundaries, vtk_series: Vec::new() })
+        boundaries.write_record([
+            "time_s",
+            "step",
+            "boundary",
+            "fx_n",
+            "fy_n",
+            "fz_n",
+            "tx_n_m",
+            "ty_n_m",
+            "tz_n_m",
+            "indenter_displacement_m",
+        ])?;
+        Ok(Recorder {
+            dir: dir.to_path_buf(),
+            blocks,
+            boundaries,
+            vtk_series: Vec::new(),
+        })
     }
 
     /// Appends the current state: one row per block, one per boundary. The orientation is
@@ -53,8 +72,25 @@ impl Recorder {
             row.push(step.clone());
             row.push(j.to_string());
             let vals = [
-                b.position[j].x, b.position[j].y, b.position[j].z, q.w, q.i, q.j, q.k, b.velocity[j].x, b.velocity[j].y, b.velocity[j].z, om.x, om.y, om.z,
-                b.contact_force[j].x, b.contact_force[j].y, b.contact_force[j].z, b.contact_torque[j].x, b.contact_torque[j].y, b.contact_torque[j].z,
+                b.position[j].x,
+                b.position[j].y,
+                b.position[j].z,
+                q.w,
+                q.i,
+                q.j,
+                q.k,
+                b.velocity[j].x,
+                b.velocity[j].y,
+                b.velocity[j].z,
+                om.x,
+                om.y,
+                om.z,
+                b.contact_force[j].x,
+                b.contact_force[j].y,
+                b.contact_force[j].z,
+                b.contact_torque[j].x,
+                b.contact_torque[j].y,
+                b.contact_torque[j].z,
             ];
             row.extend(vals.iter().map(|v| v.to_string()));
             self.blocks.write_record(&row)?;
@@ -87,8 +123,15 @@ impl Recorder {
         let path = self.dir.join(&name);
         write_vtk_mesh(&path, w)?;
         self.vtk_series.push((name, w.time));
-        let files: Vec<String> = self.vtk_series.iter().map(|(n, t)| format!("    {{ \"name\": \"{n}\", \"time\": {t} }}")).collect();
-        let series = format!("{{\n  \"file-series-version\": \"1.0\",\n  \"files\": [\n{}\n  ]\n}}\n", files.join(",\n"));
+        let files: Vec<String> = self
+            .vtk_series
+            .iter()
+            .map(|(n, t)| format!("    {{ \"name\": \"{n}\", \"time\": {t} }}"))
+            .collect();
+        let series = format!(
+            "{{\n  \"file-series-version\": \"1.0\",\n  \"files\": [\n{}\n  ]\n}}\n",
+            files.join(",\n")
+        );
         let sp = self.dir.join("blocks.vtk.series");
         std::fs::write(&sp, series).map_err(|e| io_err(&sp, e))?;
         Ok(path)
@@ -102,7 +145,11 @@ pub fn write_vtk_mesh(path: &Path, w: &World) -> io::Result<()> {
     let n_blocks = w.bodies.len();
     let n_points: usize = (0..n_blocks).map(|j| w.block_vertices(j).len()).sum();
     let n_cells: usize = w.bodies.shape.iter().map(|&s| w.shapes[s as usize].tets.len()).sum();
-    writeln!(o, "# vtk DataFile Version 3.0\nkeelsim blocks t = {} s\nASCII\nDATASET UNSTRUCTURED_GRID", w.time)?;
+    writeln!(
+        o,
+        "# vtk DataFile Version 3.0\nkeelsim blocks t = {} s\nASCII\nDATASET UNSTRUCTURED_GRID",
+        w.time
+    )?;
     writeln!(o, "POINTS {n_points} double")?;
     for j in 0..n_blocks {
         for p in w.block_vertices(j) {
@@ -114,7 +161,14 @@ pub fn write_vtk_mesh(path: &Path, w: &World) -> io::Result<()> {
     for j in 0..n_blocks {
         let sh = &w.shapes[w.bodies.shape[j] as usize];
         for t in &sh.tet_vertices {
-            writeln!(o, "4 {} {} {} {}", base + t[0] as usize, base + t[1] as usize, base + t[2] as usize, base + t[3] as usize)?;
+            writeln!(
+                o,
+                "4 {} {} {} {}",
+                base + t[0] as usize,
+                base + t[1] as usize,
+                base + t[2] as usize,
+                base + t[3] as usize
+            )?;
         }
         base += sh.vertices.len();
     }

@@ -28,12 +28,23 @@ pub enum RunError {
 /// Runs `settings.steps` steps, writing CSV records every `output_every` steps (and at the
 /// first and last step) and VTK snapshots every `vtk_every` steps (first and last always).
 /// Files are flushed after each record, so a run that stops keeps what it wrote.
-pub fn run(world: &mut World, settings: &RunSettings, out_dir: &Path, show_progress: bool) -> Result<RunOutcome, RunError> {
+pub fn run(
+    world: &mut World,
+    settings: &RunSettings,
+    out_dir: &Path,
+    show_progress: bool,
+) -> Result<RunOutcome, RunError> {
     let mut rec = Recorder::create(out_dir)?;
     let start = Instant::now();
     let bar = if show_progress && settings.steps > 0 {
         let b = ProgressBar::new(settings.steps);
-        b.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} steps, {elapsed_precise} elapsed, ETA {eta_precise}").unwrap().progress_chars("=> "));
+        b.set_style(
+            ProgressStyle::with_template(
+                "{msg} [{bar:40}] {pos}/{len} steps, {elapsed_precise} elapsed, ETA {eta_precise}",
+            )
+            .unwrap()
+            .progress_chars("=> "),
+        );
         b.set_message(settings.name.clone());
         b
     } else {
@@ -49,7 +60,10 @@ pub fn run(world: &mut World, settings: &RunSettings, out_dir: &Path, show_progr
         if let Err(e) = world.step() {
             rec.flush()?;
             bar.abandon();
-            return Err(RunError::Unstable { source: e, dir: out_dir.to_path_buf() });
+            return Err(RunError::Unstable {
+                source: e,
+                dir: out_dir.to_path_buf(),
+            });
         }
         let last = s == settings.steps;
         if s % settings.output_every == 0 || last {
@@ -65,5 +79,10 @@ pub fn run(world: &mut World, settings: &RunSettings, out_dir: &Path, show_progr
         }
     }
     bar.finish_and_clear();
-    Ok(RunOutcome { steps: settings.steps, records, vtk_files: vtk, wall_time: start.elapsed() })
+    Ok(RunOutcome {
+        steps: settings.steps,
+        records,
+        vtk_files: vtk,
+        wall_time: start.elapsed(),
+    })
 }

@@ -191,7 +191,12 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn err(&self, key: &str, value: impl std::fmt::Display, allowed: &str) -> ScenarioError {
-        ScenarioError { file: self.file.into(), key: key.into(), value: value.to_string(), allowed: allowed.into() }
+        ScenarioError {
+            file: self.file.into(),
+            key: key.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
     }
     fn positive(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
         if v.is_finite() && v > 0.0 {
@@ -262,8 +267,14 @@ impl Scenario {
         let p = &self.physics;
         let phys = Physics {
             gravity: c.positive("physics.gravity_m_s2", p.gravity_m_s2.unwrap_or(d.gravity))?,
-            water_density: c.positive("physics.water_density_kg_m3", p.water_density_kg_m3.unwrap_or(d.water_density))?,
-            ice_density: c.positive("physics.ice_density_kg_m3", p.ice_density_kg_m3.unwrap_or(d.ice_density))?,
+            water_density: c.positive(
+                "physics.water_density_kg_m3",
+                p.water_density_kg_m3.unwrap_or(d.water_density),
+            )?,
+            ice_density: c.positive(
+                "physics.ice_density_kg_m3",
+                p.ice_density_kg_m3.unwrap_or(d.ice_density),
+            )?,
         };
         Ok(phys)
     }
@@ -282,10 +293,19 @@ impl Scenario {
             penalty: c.positive("numerics.penalty_n_m2", n.penalty_n_m2.unwrap_or(d.penalty))?,
             damping: c.non_negative("numerics.damping_n_s_m3", n.damping_n_s_m3.unwrap_or(d.damping))?,
             friction: c.friction("numerics.friction", n.friction, d.friction)?,
-            slip_epsilon: c.positive("numerics.slip_epsilon_m_s", n.slip_epsilon_m_s.unwrap_or(d.slip_epsilon))?,
-            boundary_potential_depth: c.positive("numerics.boundary_potential_depth_m", n.boundary_potential_depth_m.unwrap_or(d.boundary_potential_depth))?,
+            slip_epsilon: c.positive(
+                "numerics.slip_epsilon_m_s",
+                n.slip_epsilon_m_s.unwrap_or(d.slip_epsilon),
+            )?,
+            boundary_potential_depth: c.positive(
+                "numerics.boundary_potential_depth_m",
+                n.boundary_potential_depth_m.unwrap_or(d.boundary_potential_depth),
+            )?,
             polygon_sides: sides,
-            neighbour_margin: c.positive("numerics.neighbour_margin_m", n.neighbour_margin_m.unwrap_or(d.neighbour_margin))?,
+            neighbour_margin: c.positive(
+                "numerics.neighbour_margin_m",
+                n.neighbour_margin_m.unwrap_or(d.neighbour_margin),
+            )?,
             allow_dt_above_estimate: n.allow_dt_above_estimate.unwrap_or(d.allow_dt_above_estimate),
             max_speed: c.positive("numerics.max_speed_m_s", n.max_speed_m_s.unwrap_or(d.max_speed))?,
         })
@@ -320,7 +340,11 @@ impl Scenario {
         };
         if let (Some(r), Some(p)) = (indenter_radius, &self.pool) {
             if 2.0 * r >= p.side_m {
-                return Err(c.err("indenter.diameter_m", 2.0 * r, &format!("must be smaller than pool.side_m = {}", p.side_m)));
+                return Err(c.err(
+                    "indenter.diameter_m",
+                    2.0 * r,
+                    &format!("must be smaller than pool.side_m = {}", p.side_m),
+                ));
             }
         }
         if let Some(s) = &self.sheet {
@@ -328,10 +352,17 @@ impl Scenario {
             if !y.is_finite() {
                 return Err(c.err("sheet.bottom_y_m", y, "must be finite"));
             }
-            let hole = c.non_negative("sheet.hole_radius_m", s.hole_radius_m.or(indenter_radius).unwrap_or(0.0))?;
+            let hole = c.non_negative(
+                "sheet.hole_radius_m",
+                s.hole_radius_m.or(indenter_radius).unwrap_or(0.0),
+            )?;
             if let Some(r) = indenter_radius {
                 if hole < r {
-                    return Err(c.err("sheet.hole_radius_m", hole, &format!("must be ≥ the indenter radius {r} m (the indenter passes through it)")));
+                    return Err(c.err(
+                        "sheet.hole_radius_m",
+                        hole,
+                        &format!("must be ≥ the indenter radius {r} m (the indenter passes through it)"),
+                    ));
                 }
             }
             let mut b = Boundary::sheet(y, hole, numerics.polygon_sides);
@@ -346,14 +377,21 @@ impl Scenario {
             if let Some(s) = &self.sheet {
                 let ys = s.bottom_y_m.unwrap_or(0.0);
                 if y0 > ys {
-                    return Err(c.err("indenter.bottom_y_m", y0, &format!("must be ≤ sheet.bottom_y_m = {ys} (δ0 ≥ 0: the indenter starts at or below the sheet)")));
+                    return Err(c.err(
+                        "indenter.bottom_y_m",
+                        y0,
+                        &format!(
+                            "must be ≤ sheet.bottom_y_m = {ys} (δ0 ≥ 0: the indenter starts at or below the sheet)"
+                        ),
+                    ));
                 }
             }
             let motion = IndenterMotion {
                 start_time: c.non_negative("indenter.start_s", ind.start_s.unwrap_or(0.0))?,
                 speed: c.non_negative("indenter.speed_m_s", ind.speed_m_s.unwrap_or(0.0))?,
                 acceleration: c.positive("indenter.acceleration_m_s2", ind.acceleration_m_s2.unwrap_or(0.025))?,
-                max_displacement: c.non_negative("indenter.max_displacement_m", ind.max_displacement_m.unwrap_or(0.7))?,
+                max_displacement: c
+                    .non_negative("indenter.max_displacement_m", ind.max_displacement_m.unwrap_or(0.7))?,
             };
             let mut b = Boundary::indenter(y0, r, numerics.polygon_sides, motion);
             b.friction = c.friction("indenter.friction", ind.friction, 0.0)?;
@@ -371,16 +409,32 @@ impl Scenario {
             let key = |k: &str| format!("blocks[{i}].{k}");
             let rho = c.positive(&key("density_kg_m3"), b.density_kg_m3.unwrap_or(physics.ice_density))?;
             let velocity = c.finite3(&key("velocity_m_s"), b.velocity_m_s.unwrap_or([0.0; 3]))?;
-            let angular_velocity = c.finite3(&key("angular_velocity_rad_s"), b.angular_velocity_rad_s.unwrap_or([0.0; 3]))?;
+            let angular_velocity = c.finite3(
+                &key("angular_velocity_rad_s"),
+                b.angular_velocity_rad_s.unwrap_or([0.0; 3]),
+            )?;
             let (shape, position, orientation) = match (&b.size_m, &b.vertices_m) {
                 (Some(size), None) => {
                     for (k, s) in size.iter().enumerate() {
                         c.positive(&format!("blocks[{i}].size_m[{k}]"), *s)?;
                     }
-                    let shape = BlockShape::cuboid(*size, rho).map_err(|e| c.err(&key("size_m"), format!("{size:?}"), &e.to_string()))?;
-                    let pos = b.position_m.ok_or_else(|| c.err(&key("position_m"), "missing", "a box block needs position_m = [x, y, z] (its centroid, m)"))?;
+                    let shape = BlockShape::cuboid(*size, rho)
+                        .map_err(|e| c.err(&key("size_m"), format!("{size:?}"), &e.to_string()))?;
+                    let pos = b.position_m.ok_or_else(|| {
+                        c.err(
+                            &key("position_m"),
+                            "missing",
+                            "a box block needs position_m = [x, y, z] (its centroid, m)",
+                        )
+                    })?;
                     let q = match (b.rotation_deg, b.quaternion) {
-                        (Some(_), Some(_)) => return Err(c.err(&key("quaternion"), "given with rotation_deg", "give one of rotation_deg and quaternion")),
+                        (Some(_), Some(_)) => {
+                            return Err(c.err(
+                                &key("quaternion"),
+                                "given with rotation_deg",
+                                "give one of rotation_deg and quaternion",
+                            ))
+                        }
                         (Some(r), None) => {
                             let r = c.finite3(&key("rotation_deg"), r)?;
                             UnitQuaternion::from_euler_angles(r.x.to_radians(), r.y.to_radians(), r.z.to_radians())
@@ -388,7 +442,11 @@ impl Scenario {
                         (None, Some(q)) => {
                             let qq = Quaternion::new(q[0], q[1], q[2], q[3]);
                             if !(qq.norm() > 0.0) || q.iter().any(|x| !x.is_finite()) {
-                                return Err(c.err(&key("quaternion"), format!("{q:?}"), "must be a finite non-zero [w, x, y, z]"));
+                                return Err(c.err(
+                                    &key("quaternion"),
+                                    format!("{q:?}"),
+                                    "must be a finite non-zero [w, x, y, z]",
+                                ));
                             }
                             UnitQuaternion::from_quaternion(qq)
                         }
@@ -398,19 +456,41 @@ impl Scenario {
                 }
                 (None, Some(verts)) => {
                     if b.position_m.is_some() || b.rotation_deg.is_some() || b.quaternion.is_some() {
-                        return Err(c.err(&key("vertices_m"), "given with a pose", "a hull block is placed by its world vertices; drop position_m / rotation_deg / quaternion"));
+                        return Err(c.err(
+                            &key("vertices_m"),
+                            "given with a pose",
+                            "a hull block is placed by its world vertices; drop position_m / rotation_deg / quaternion",
+                        ));
                     }
                     let pts: Vec<Point3<f64>> = verts.iter().map(|v| Point3::new(v[0], v[1], v[2])).collect();
                     if pts.iter().any(|p| p.iter().any(|x| !x.is_finite())) {
                         return Err(c.err(&key("vertices_m"), "non-finite", "every coordinate must be finite"));
                     }
-                    let shape = BlockShape::convex_hull(&pts, rho).map_err(|e| c.err(&key("vertices_m"), format!("{} points", pts.len()), &format!("must enclose a volume ({e})")))?;
+                    let shape = BlockShape::convex_hull(&pts, rho).map_err(|e| {
+                        c.err(
+                            &key("vertices_m"),
+                            format!("{} points", pts.len()),
+                            &format!("must enclose a volume ({e})"),
+                        )
+                    })?;
                     let pos = shape.description_centroid;
                     (shape, pos, UnitQuaternion::identity())
                 }
-                _ => return Err(c.err(&format!("blocks[{i}]"), "size_m and vertices_m", "give exactly one of size_m (a box) and vertices_m (a convex hull)")),
+                _ => {
+                    return Err(c.err(
+                        &format!("blocks[{i}]"),
+                        "size_m and vertices_m",
+                        "give exactly one of size_m (a box) and vertices_m (a convex hull)",
+                    ))
+                }
             };
-            inits.push(BlockInit { shape: shapes.len() as u32, position, orientation, velocity, angular_velocity });
+            inits.push(BlockInit {
+                shape: shapes.len() as u32,
+                position,
+                orientation,
+                velocity,
+                angular_velocity,
+            });
             shapes.push(shape);
         }
         for (i, l) in self.block_lattice.iter().enumerate() {
@@ -420,16 +500,24 @@ impl Scenario {
                 c.positive(&format!("block_lattice[{i}].size_m[{k}]"), l.size_m[k])?;
                 c.positive(&format!("block_lattice[{i}].spacing_m[{k}]"), l.spacing_m[k])?;
             }
-            let tilt = c.non_negative(&key("tilt_deg"), l.tilt_deg.unwrap_or(0.0))?.to_radians();
+            let tilt = c
+                .non_negative(&key("tilt_deg"), l.tilt_deg.unwrap_or(0.0))?
+                .to_radians();
             let origin = c.finite3(&key("origin_m"), l.origin_m)?;
-            let shape = BlockShape::cuboid(l.size_m, rho).map_err(|e| c.err(&key("size_m"), format!("{:?}", l.size_m), &e.to_string()))?;
+            let shape = BlockShape::cuboid(l.size_m, rho)
+                .map_err(|e| c.err(&key("size_m"), format!("{:?}", l.size_m), &e.to_string()))?;
             let si = shapes.len() as u32;
             shapes.push(shape);
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(l.seed.unwrap_or(0));
             for iy in 0..l.count[1] {
                 for iz in 0..l.count[2] {
                     for ix in 0..l.count[0] {
-                        let p = origin + Vector3::new(ix as f64 * l.spacing_m[0], iy as f64 * l.spacing_m[1], iz as f64 * l.spacing_m[2]);
+                        let p = origin
+                            + Vector3::new(
+                                ix as f64 * l.spacing_m[0],
+                                iy as f64 * l.spacing_m[1],
+                                iz as f64 * l.spacing_m[2],
+                            );
                         let mut ang = [0.0; 3];
                         if tilt > 0.0 {
                             for a in &mut ang {
@@ -437,7 +525,13 @@ impl Scenario {
                             }
                         }
                         let q = UnitQuaternion::from_euler_angles(ang[0], ang[1], ang[2]);
-                        inits.push(BlockInit { shape: si, position: p, orientation: q, velocity: Vector3::zeros(), angular_velocity: Vector3::zeros() });
+                        inits.push(BlockInit {
+                            shape: si,
+                            position: p,
+                            orientation: q,
+                            velocity: Vector3::zeros(),
+                            angular_velocity: Vector3::zeros(),
+                        });
                     }
                 }
             }
@@ -450,7 +544,13 @@ impl Scenario {
         let c = Ctx { file };
         let r = &self.run;
         let steps = match (r.duration_s, r.steps) {
-            (Some(_), Some(_)) => return Err(c.err("run.steps", "given with run.duration_s", "give one of run.duration_s and run.steps")),
+            (Some(_), Some(_)) => {
+                return Err(c.err(
+                    "run.steps",
+                    "given with run.duration_s",
+                    "give one of run.duration_s and run.steps",
+                ))
+            }
             (Some(d), None) => (c.non_negative("run.duration_s", d)? / dt).round() as u64,
             (None, Some(s)) => s,
             (None, None) => (1.0 / dt).round() as u64,
@@ -463,7 +563,12 @@ impl Scenario {
             Some(i) => (c.non_negative("run.vtk_interval_s", i)? / dt).round() as u64,
             None => 0,
         };
-        Ok(RunSettings { name: self.name.clone().unwrap_or_else(|| "keelsim".into()), steps, output_every, vtk_every })
+        Ok(RunSettings {
+            name: self.name.clone().unwrap_or_else(|| "keelsim".into()),
+            steps,
+            output_every,
+            vtk_every,
+        })
     }
 
     /// Builds the world and the run settings; `file` names the scenario in errors.
@@ -473,7 +578,8 @@ impl Scenario {
         let boundaries = self.boundaries(file, &numerics)?;
         let (shapes, inits) = self.blocks(file, &physics)?;
         let settings = self.run_settings(file, numerics.dt)?;
-        let world = World::new(shapes, &inits, boundaries, physics, numerics).map_err(|e| LoadError::Setup(file.into(), e))?;
+        let world =
+            World::new(shapes, &inits, boundaries, physics, numerics).map_err(|e| LoadError::Setup(file.into(), e))?;
         Ok((world, settings))
     }
 }

@@ -13,7 +13,9 @@
 //! Damping and friction in stage 5 see the half-step velocities of stage 1.
 
 use crate::broad_phase::NeighbourList;
-use crate::contact::{block_boundary, block_pair, BodyView, BoundaryWrench, ContactLaw, FaceSet, PairScratch, PairWrench};
+use crate::contact::{
+    block_boundary, block_pair, BodyView, BoundaryWrench, ContactLaw, FaceSet, PairScratch, PairWrench,
+};
 use crate::dynamics::stability::{critical_time_step, CriticalStep};
 use crate::dynamics::{integrator, Bodies, Numerics, Physics};
 use crate::geometry::BlockShape;
@@ -42,7 +44,12 @@ pub struct BlockInit {
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
     #[error("numerics.dt_s = {dt:e} s exceeds the critical time step estimate {} s (s = {penalty:e} N/m², c = {damping:e} N s/m³, set by block shape {}); use dt_s ≤ {:.3e} or set numerics.allow_dt_above_estimate = true to run anyway", .estimate.dt, .estimate.shape, .estimate.dt)]
-    TimeStepTooLarge { dt: f64, penalty: f64, damping: f64, estimate: CriticalStep },
+    TimeStepTooLarge {
+        dt: f64,
+        penalty: f64,
+        damping: f64,
+        estimate: CriticalStep,
+    },
     #[error("{0}")]
     Invalid(String),
 }
@@ -115,24 +122,64 @@ pub struct World {
 impl World {
     /// Sets up a world and evaluates the forces of the initial state. Refuses a Δt above
     /// the critical estimate unless `numerics.allow_dt_above_estimate` is set.
-    pub fn new(shapes: Vec<BlockShape>, blocks: &[BlockInit], boundaries: Vec<Boundary>, physics: Physics, numerics: Numerics) -> Result<Self, SetupError> {
+    pub fn new(
+        shapes: Vec<BlockShape>,
+        blocks: &[BlockInit],
+        boundaries: Vec<Boundary>,
+        physics: Physics,
+        numerics: Numerics,
+    ) -> Result<Self, SetupError> {
         let mut bodies = Bodies::default();
         for (j, b) in blocks.iter().enumerate() {
-            let sh = shapes.get(b.shape as usize).ok_or_else(|| SetupError::Invalid(format!("block {j} names shape {} but there are {} shapes", b.shape, shapes.len())))?;
-            bodies.push(b.shape, sh, b.position, b.orientation * sh.principal_rotation, b.velocity, b.angular_velocity);
+            let sh = shapes.get(b.shape as usize).ok_or_else(|| {
+                SetupError::Invalid(format!(
+                    "block {j} names shape {} but there are {} shapes",
+                    b.shape,
+                    shapes.len()
+                ))
+            })?;
+            bodies.push(
+                b.shape,
+                sh,
+                b.position,
+                b.orientation * sh.principal_rotation,
+                b.velocity,
+                b.angular_velocity,
+            );
         }
-        let critical_step = critical_time_step(&shapes, numerics.penalty, numerics.damping, numerics.boundary_potential_depth);
+        let critical_step = critical_time_step(
+            &shapes,
+            numerics.penalty,
+            numerics.damping,
+            numerics.boundary_potential_depth,
+        );
         let mut warnings = Vec::new();
         if let Some(est) = &critical_step {
             if numerics.dt > est.dt && !blocks.is_empty() {
                 if numerics.allow_dt_above_estimate {
                     warnings.push(format!("warning: dt_s = {:e} s is above the critical time step estimate {:.3e} s; the run may go unstable", numerics.dt, est.dt));
                 } else {
-                    return Err(SetupError::TimeStepTooLarge { dt: numerics.dt, penalty: numerics.penalty, damping: numerics.damping, estimate: est.clone() });
+                    return Err(SetupError::TimeStepTooLarge {
+                        dt: numerics.dt,
+                        penalty: numerics.penalty,
+                        damping: numerics.damping,
+                        estimate: est.clone(),
+                    });
                 }
             }
         }
-        let buoy = bodies.shape.iter().map(|&s| buoyancy(physics.water_density, shapes[s as usize].density, shapes[s as usize].volume, physics.gravity)).collect();
+        let buoy = bodies
+            .shape
+            .iter()
+            .map(|&s| {
+                buoyancy(
+                    physics.water_density,
+                    shapes[s as usize].density,
+                    shapes[s as usize].volume,
+                    physics.gravity,
+                )
+            })
+            .collect();
         let mut vertex_offset = Vec::with_capacity(bodies.len() + 1);
         let mut off = 0;
         for &s in &bodies.shape {
@@ -140,7 +187,11 @@ impl World {
             off += shapes[s as usize].vertices.len();
         }
         vertex_offset.push(off);
-        let radius = bodies.shape.iter().map(|&s| shapes[s as usize].bounding_radius).collect();
+        let radius = bodies
+            .shape
+            .iter()
+            .map(|&s| shapes[s as usize].bounding_radius)
+            .collect();
         let n = bodies.len();
         let nb = boundaries.len();
         let mut w = World {
@@ -170,14 +221,20 @@ impl World {
             total_torque: vec![Vector3::zeros(); n],
         };
         w.update_geometry();
-        w.neighbours.update(&w.bodies.position, &w.bodies.orientation, &w.radius, &w.aabbs);
+        w.neighbours
+            .update(&w.bodies.position, &w.bodies.orientation, &w.radius, &w.aabbs);
         w.compute_forces();
         Ok(w)
     }
 
     /// The contact law of block–block contacts.
     pub fn contact_law(&self) -> ContactLaw {
-        ContactLaw { penalty: self.numerics.penalty, damping: self.numerics.damping, friction: self.numerics.friction, slip_epsilon: self.numerics.slip_epsilon }
+        ContactLaw {
+            penalty: self.numerics.penalty,
+            damping: self.numerics.damping,
+            friction: self.numerics.friction,
+            slip_epsilon: self.numerics.slip_epsilon,
+        }
     }
 
     /// One time step (see the module docs for the stages).
@@ -193,7 +250,12 @@ impl World {
         self.update_geometry();
         let t2 = Instant::now();
         self.timings.geometry += t2 - t1;
-        self.neighbours.update(&self.bodies.position, &self.bodies.orientation, &self.radius, &self.aabbs);
+        self.neighbours.update(
+            &self.bodies.position,
+            &self.bodies.orientation,
+            &self.radius,
+            &self.aabbs,
+        );
         self.timings.broad_phase += t2.elapsed();
         self.compute_forces();
         let t3 = Instant::now();
@@ -223,7 +285,13 @@ impl World {
 
     fn view(&self, j: usize) -> BodyView<'_> {
         let b = &self.bodies;
-        BodyView { shape: &self.shapes[b.shape[j] as usize], position: b.position[j], rotation: b.rotation[j], velocity: b.velocity[j], omega: b.angular_velocity(j) }
+        BodyView {
+            shape: &self.shapes[b.shape[j] as usize],
+            position: b.position[j],
+            rotation: b.rotation[j],
+            velocity: b.velocity[j],
+            omega: b.angular_velocity(j),
+        }
     }
 
     /// Stage 5: all contact forces and buoyancy.
@@ -237,7 +305,9 @@ impl World {
             this.neighbours
                 .pairs()
                 .par_iter()
-                .map_init(PairScratch::default, |scratch, &(i, j)| block_pair(&law, &this.view(i as usize), &this.view(j as usize), faces, scratch))
+                .map_init(PairScratch::default, |scratch, &(i, j)| {
+                    block_pair(&law, &this.view(i as usize), &this.view(j as usize), faces, scratch)
+                })
                 .collect_into_vec(&mut results);
         }
         self.pair_results = results;
@@ -252,7 +322,14 @@ impl World {
                 let verts = &this.world_vertices[this.vertex_offset[j]..this.vertex_offset[j + 1]];
                 for (k, bd) in this.boundaries.iter().enumerate() {
                     out[k] = if bd.may_touch(lo, hi, this.time) {
-                        block_boundary(&law, &this.view(j), verts, bd, this.time, this.numerics.boundary_potential_depth)
+                        block_boundary(
+                            &law,
+                            &this.view(j),
+                            verts,
+                            bd,
+                            this.time,
+                            this.numerics.boundary_potential_depth,
+                        )
                     } else {
                         BoundaryWrench::default()
                     };
@@ -267,7 +344,10 @@ impl World {
         for f in b.contact_force.iter_mut().chain(b.contact_torque.iter_mut()) {
             *f = Vector3::zeros();
         }
-        let mut stats = StepStats { candidate_pairs: self.pair_results.len(), ..Default::default() };
+        let mut stats = StepStats {
+            candidate_pairs: self.pair_results.len(),
+            ..Default::default()
+        };
         for (w, &(i, j)) in self.pair_results.iter().zip(self.neighbours.pairs()) {
             stats.tested_element_pairs += w.tested_element_pairs as u64;
             if w.active_element_pairs == 0 {
@@ -310,10 +390,28 @@ impl World {
             let v = b.velocity[j].norm();
             let w = b.angular_velocity(j).norm();
             let speed = v + w * self.radius[j];
-            let finite = b.position[j].iter().chain(b.velocity[j].iter()).chain(b.angular_momentum[j].iter()).all(|x| x.is_finite()) && b.orientation[j].coords.iter().all(|x| x.is_finite());
+            let finite = b.position[j]
+                .iter()
+                .chain(b.velocity[j].iter())
+                .chain(b.angular_momentum[j].iter())
+                .all(|x| x.is_finite())
+                && b.orientation[j].coords.iter().all(|x| x.is_finite());
             if !finite || !(speed <= self.numerics.max_speed) {
-                let what = if finite { format!("moves at {speed:.3} m/s, above numerics.max_speed_m_s = {} m/s", self.numerics.max_speed) } else { "has a non-finite position or velocity (NaN)".to_string() };
-                return Err(Instability { time: self.time, step: self.step_count, block: j, what, dt_estimate: self.critical_step.as_ref().map_or(f64::NAN, |c| c.dt) });
+                let what = if finite {
+                    format!(
+                        "moves at {speed:.3} m/s, above numerics.max_speed_m_s = {} m/s",
+                        self.numerics.max_speed
+                    )
+                } else {
+                    "has a non-finite position or velocity (NaN)".to_string()
+                };
+                return Err(Instability {
+                    time: self.time,
+                    step: self.step_count,
+                    block: j,
+                    what,
+                    dt_estimate: self.critical_step.as_ref().map_or(f64::NAN, |c| c.dt),
+                });
             }
         }
         Ok(())
@@ -331,13 +429,17 @@ impl World {
 
     /// Total linear momentum (kg m/s).
     pub fn linear_momentum(&self) -> Vector3<f64> {
-        (0..self.bodies.len()).map(|j| self.bodies.velocity[j] * self.bodies.mass[j]).sum()
+        (0..self.bodies.len())
+            .map(|j| self.bodies.velocity[j] * self.bodies.mass[j])
+            .sum()
     }
 
     /// Total angular momentum about the world origin (kg m²/s).
     pub fn angular_momentum(&self) -> Vector3<f64> {
         let b = &self.bodies;
-        (0..b.len()).map(|j| b.angular_momentum[j] + b.position[j].cross(&(b.velocity[j] * b.mass[j]))).sum()
+        (0..b.len())
+            .map(|j| b.angular_momentum[j] + b.position[j].cross(&(b.velocity[j] * b.mass[j])))
+            .sum()
     }
 
     /// World vertices of block j (m), as of the last geometry update.
@@ -354,7 +456,12 @@ impl World {
     pub fn refresh(&mut self) {
         self.update_geometry();
         self.neighbours = NeighbourList::new(self.numerics.neighbour_margin);
-        self.neighbours.update(&self.bodies.position, &self.bodies.orientation, &self.radius, &self.aabbs);
+        self.neighbours.update(
+            &self.bodies.position,
+            &self.bodies.orientation,
+            &self.radius,
+            &self.aabbs,
+        );
         self.compute_forces();
     }
 

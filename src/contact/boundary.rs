@@ -35,7 +35,12 @@ fn plane_value(p: &Plane, v: &[f64; 3]) -> f64 {
 /// U = min_g max_vertices d_g an upper bound of d_min on the triangle, plane f can be the
 /// nearest only if min_vertices d_f ≤ U.
 /// The planes are `first` followed by `rest` (so a moving face needs no new list).
-pub fn triangle_in_solid(tri: &[Point3<f64>; 3], first: &Plane, rest: &[Plane], potential_depth: f64) -> PolygonIntegrals {
+pub fn triangle_in_solid(
+    tri: &[Point3<f64>; 3],
+    first: &Plane,
+    rest: &[Plane],
+    potential_depth: f64,
+) -> PolygonIntegrals {
     let mut out = PolygonIntegrals::default();
     let g_count = (rest.len() + 1).min(MAX_PLANES);
     let plane = |g: usize| if g == 0 { first } else { &rest[g - 1] };
@@ -58,7 +63,11 @@ pub fn triangle_in_solid(tri: &[Point3<f64>; 3], first: &Plane, rest: &[Plane], 
             continue;
         }
         let pf = plane(f);
-        let mut region = if dmin[f] < 0.0 { base.clip(|v| plane_value(pf, v)) } else { base };
+        let mut region = if dmin[f] < 0.0 {
+            base.clip(|v| plane_value(pf, v))
+        } else {
+            base
+        };
         for g in 0..g_count {
             if g == f || dmin[g] > u || region.is_empty() {
                 continue;
@@ -75,7 +84,12 @@ pub fn triangle_in_solid(tri: &[Point3<f64>; 3], first: &Plane, rest: &[Plane], 
 
 /// ∫ (4 d / h) of one plane's depth d over the part of `tri` with d ≥ 0 and inside every
 /// `clip` plane (used for the sheet's hole).
-fn triangle_in_halfspace_clipped(tri: &[Point3<f64>; 3], plane: &Plane, clip: &[Plane], potential_depth: f64) -> PolygonIntegrals {
+fn triangle_in_halfspace_clipped(
+    tri: &[Point3<f64>; 3],
+    plane: &Plane,
+    clip: &[Plane],
+    potential_depth: f64,
+) -> PolygonIntegrals {
     let d = [plane.depth(&tri[0]), plane.depth(&tri[1]), plane.depth(&tri[2])];
     if d.iter().all(|&x| x <= 0.0) {
         return PolygonIntegrals::default();
@@ -110,11 +124,19 @@ fn triangle_in_halfspace_clipped(tri: &[Point3<f64>; 3], plane: &Plane, clip: &[
 }
 
 /// Potential integrals of one world-frame block triangle against a boundary at time t.
-pub fn triangle_in_boundary(tri: &[Point3<f64>; 3], boundary: &Boundary, t: f64, potential_depth: f64) -> PolygonIntegrals {
+pub fn triangle_in_boundary(
+    tri: &[Point3<f64>; 3],
+    boundary: &Boundary,
+    t: f64,
+    potential_depth: f64,
+) -> PolygonIntegrals {
     match &boundary.kind {
         BoundaryKind::HalfSpace { plane } => triangle_in_solid(tri, plane, &[], potential_depth),
         BoundaryKind::Sheet { bottom_y, hole, .. } => {
-            let plane = Plane { normal: -Vector3::y(), offset: -bottom_y };
+            let plane = Plane {
+                normal: -Vector3::y(),
+                offset: -bottom_y,
+            };
             let mut ig = triangle_in_halfspace_clipped(tri, &plane, &[], potential_depth);
             if !hole.is_empty() && ig.area > 0.0 {
                 let inside_hole = triangle_in_halfspace_clipped(tri, &plane, hole, potential_depth);
@@ -126,7 +148,15 @@ pub fn triangle_in_boundary(tri: &[Point3<f64>; 3], boundary: &Boundary, t: f64,
         }
         BoundaryKind::Indenter { sides, .. } => {
             let bottom = boundary.indenter_bottom(t).unwrap();
-            triangle_in_solid(tri, &Plane { normal: -Vector3::y(), offset: -bottom }, sides, potential_depth)
+            triangle_in_solid(
+                tri,
+                &Plane {
+                    normal: -Vector3::y(),
+                    offset: -bottom,
+                },
+                sides,
+                potential_depth,
+            )
         }
     }
 }
@@ -146,10 +176,20 @@ pub struct BoundaryWrench {
 /// Contact of block `b` (world vertices `verts`) with `boundary` at time t: per element of
 /// the block, f_φ = −s Σ_faces ∫ φ_b n dΓ, each polygon's force at its φ-weighted centroid,
 /// then damping and friction (the boundary's μ) at the element's φ-weighted centroid.
-pub fn block_boundary(law: &ContactLaw, b: &BodyView, verts: &[Point3<f64>], boundary: &Boundary, t: f64, potential_depth: f64) -> BoundaryWrench {
+pub fn block_boundary(
+    law: &ContactLaw,
+    b: &BodyView,
+    verts: &[Point3<f64>],
+    boundary: &Boundary,
+    t: f64,
+    potential_depth: f64,
+) -> BoundaryWrench {
     let mut out = BoundaryWrench::default();
     let shape = b.shape;
-    let law = ContactLaw { friction: boundary.friction, ..*law };
+    let law = ContactLaw {
+        friction: boundary.friction,
+        ..*law
+    };
     let v_wall = boundary.velocity(t);
     let c = b.position;
     let p_ref = boundary.reference_point(t).coords;
@@ -161,7 +201,10 @@ pub fn block_boundary(law: &ContactLaw, b: &BodyView, verts: &[Point3<f64>], bou
             let ig = triangle_in_boundary(&tri, boundary, t, potential_depth);
             if ig.area > 0.0 {
                 // Moments about the block centroid: shift x by −c.
-                let shifted = PolygonIntegrals { phi_x: ig.phi_x - c * ig.phi, ..ig };
+                let shifted = PolygonIntegrals {
+                    phi_x: ig.phi_x - c * ig.phi,
+                    ..ig
+                };
                 sum.add_triangle(&shifted, &(b.rotation * bt.normal));
             }
         }
@@ -172,7 +215,9 @@ pub fn block_boundary(law: &ContactLaw, b: &BodyView, verts: &[Point3<f64>], bou
         let m_phi = sum.phi_x_cross_n * (-law.penalty);
         let r = sum.phi_x / sum.phi;
         let v_rel = b.velocity_at(&r) - v_wall;
-        let Some(extra) = damping_and_friction(&law, &f_phi, sum.area, &v_rel) else { continue };
+        let Some(extra) = damping_and_friction(&law, &f_phi, sum.area, &v_rel) else {
+            continue;
+        };
         let f = f_phi + extra;
         let torque = m_phi + r.cross(&extra);
         out.active_elements += 1;

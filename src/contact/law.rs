@@ -26,7 +26,12 @@ pub struct ContactLaw {
 /// force at all (the reference's rule "zero if |f_φ| − |f_v| < 0", implemented as its stated
 /// intent: the contact never pulls). `v_rel` = v_A(x_c) − v_B(x_c), `area` = Γ_o (m²).
 #[inline]
-pub fn damping_and_friction(law: &ContactLaw, f_phi: &Vector3<f64>, area: f64, v_rel: &Vector3<f64>) -> Option<Vector3<f64>> {
+pub fn damping_and_friction(
+    law: &ContactLaw,
+    f_phi: &Vector3<f64>,
+    area: f64,
+    v_rel: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
     let f = f_phi.norm();
     if !(f > 0.0) {
         return None;
@@ -51,7 +56,12 @@ pub fn damping_and_friction(law: &ContactLaw, f_phi: &Vector3<f64>, area: f64, v
 mod tests {
     use super::*;
 
-    const LAW: ContactLaw = ContactLaw { penalty: 1e7, damping: 6e4, friction: 0.3, slip_epsilon: 1e-3 };
+    const LAW: ContactLaw = ContactLaw {
+        penalty: 1e7,
+        damping: 6e4,
+        friction: 0.3,
+        slip_epsilon: 1e-3,
+    };
 
     #[test]
     fn separating_fast_enough_gives_no_tension() {

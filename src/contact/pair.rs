@@ -2,7 +2,7 @@
 //! SPEC §2.3 evaluated, and the contact law applied per element pair (SPEC §2.4).
 
 use super::law::{damping_and_friction, ContactLaw};
-use super::potential::{triangle_in_tetra, RoleSum};
+use super::potential::{polygon_in_tetra, PositionPolygon, RoleSum};
 use crate::geometry::tetra::FACE_VERTICES;
 use crate::geometry::BlockShape;
 use nalgebra::{Matrix3, Point3, Vector3};
@@ -48,15 +48,19 @@ pub struct PairWrench {
     pub torque_b: Vector3<f64>,
     /// Element pairs that exerted a force.
     pub active_element_pairs: u32,
-    /// Element pairs whose bounding boxes overlapped (clipped).
+    /// Face–element clippings done (their bounding boxes overlapped).
     pub tested_element_pairs: u32,
 }
 
-/// Reused per-thread buffers: the vertices of each block in the other's frame.
+/// Reused per-thread buffers: the vertices of each block in the other's frame, and the
+/// per-element-pair sums of both roles (only the touched slots are visited and reset).
 #[derive(Default)]
 pub struct PairScratch {
     a_in_b: Vec<Point3<f64>>,
     b_in_a: Vec<Point3<f64>>,
+    role1: Vec<RoleSum>,
+    role2: Vec<RoleSum>,
+    touched: Vec<u32>,
 }
 
 #[inline]
@@ -75,27 +79,90 @@ fn bounds(pts: impl Iterator<Item = Point3<f64>>) -> (Point3<f64>, Point3<f64>) 
     (lo, hi)
 }
 
-/// Faces of contactor element `e` that enter the integral, as (vertices, outward normal) in
-/// the frame the vertex array `verts` is expressed in (`rot` maps the contactor's local
-/// normals to that frame).
-fn for_each_face(shape: &BlockShape, e: usize, faces: FaceSet, verts: &[Point3<f64>], rot: &Matrix3<f64>, mut f: impl FnMut(&[Point3<f64>; 3], &Vector3<f64>)) {
+/// Calls `f(element, triangle, outward normal)` for every face of `shape` that enters the
+/// integral, with vertices taken from `verts` (the shape's vertices in some frame) and
+/// normals rotated by `rot` into that frame.
+fn for_each_face(
+    shape: &BlockShape,
+    faces: FaceSet,
+    verts: &[Point3<f64>],
+    rot: &Matrix3<f64>,
+    mut f: impl FnMut(usize, &[Point3<f64>; 3], &Vector3<f64>),
+) {
     match faces {
         FaceSet::Boundary => {
-            let (s, t) = shape.tet_boundary[e];
-            for b in &shape.boundary[s as usize..t as usize] {
+            for b in &shape.boundary {
                 let tri = b.vertices.map(|i| verts[i as usize]);
-                f(&tri, &(rot * b.normal));
+                f(b.tet as usize, &tri, &(rot * b.normal));
             }
         }
         FaceSet::All => {
-            let idx = shape.tet_vertices[e];
-            for fv in FACE_VERTICES {
-                let tri = fv.map(|k| verts[idx[k] as usize]);
-                let n = (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).normalize();
-                f(&tri, &n);
+            for (e, idx) in shape.tet_vertices.iter().enumerate() {
+                for fv in FACE_VERTICES {
+                    let tri = fv.map(|k| verts[idx[k] as usize]);
+                    let n = (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).normalize();
+                    f(e, &tri, &n);
+                }
             }
         }
     }
+}
+
+/// Clips every contactor face whose box meets the target block's box against every target
+/// element whose box it meets, and adds the integrals to the element pair's slot
+/// `slot(contactor element, target element)`.
+#[allow(clippy::too_many_arguments)]
+fn role_integrals(
+    contactor: &BlockShape,
+    target: &BlockShape,
+    faces: FaceSet,
+    verts: &[Point3<f64>],
+    rot: &Matrix3<f64>,
+    sums: &mut [RoleSum],
+    touched: &mut Vec<u32>,
+    slot: impl Fn(usize, usize) -> usize,
+    other: &[RoleSum],
+) -> u32 {
+    let mut tested = 0;
+    for_each_face(contactor, faces, verts, rot, |e, tri, n| {
+        let (lo, hi) = bounds(tri.iter().cloned());
+        if !overlaps(&lo, &hi, &target.aabb_min, &target.aabb_max) {
+            return;
+        }
+        // The part of the face inside the target block (its face planes), then its box.
+        let mut poly = PositionPolygon::triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
+        let mut tmp = PositionPolygon::empty();
+        for (pn, po) in &target.face_planes {
+            let d = tri.map(|x| po - pn.dot(&x.coords));
+            if d.iter().all(|&v| v <= 0.0) {
+                return;
+            }
+            if d.iter().any(|&v| v < 0.0) {
+                poly.clip_into(&mut tmp, |v| po - (pn.x * v[0] + pn.y * v[1] + pn.z * v[2]));
+                std::mem::swap(&mut poly, &mut tmp);
+                if poly.is_empty() {
+                    return;
+                }
+            }
+        }
+        let (lo, hi) = bounds(poly.verts[..poly.len].iter().map(|v| Point3::new(v[0], v[1], v[2])));
+        for (et, tet) in target.tets.iter().enumerate() {
+            if !overlaps(&lo, &hi, &tet.aabb_min, &tet.aabb_max) {
+                continue;
+            }
+            tested += 1;
+            let ig = polygon_in_tetra(&poly, tet);
+            if ig.area == 0.0 {
+                continue;
+            }
+            let sl = slot(e, et);
+            if sums[sl].is_empty() && other[sl].is_empty() {
+                touched.push(sl as u32);
+            }
+            sums[sl].add_triangle(&ig, n);
+        }
+    });
+    tested
 }
 
 /// The contact force and torques between blocks A and B (SPEC §2.3–2.4).
@@ -105,7 +172,13 @@ fn for_each_face(shape: &BlockShape, e: usize, faces: FaceSet, verts: &[Point3<f
 ///   role 2 (B's faces in α, in A's frame):  f_A += +s Σ ∫_{∂β∩α} φ_α n_β dΓ
 /// each polygon's force acting at its φ-weighted centroid. Damping and friction are then
 /// applied at the pair's φ-weighted centroid x_c with Γ_o the clipped area of both roles.
-pub fn block_pair(law: &ContactLaw, a: &BodyView, b: &BodyView, faces: FaceSet, scratch: &mut PairScratch) -> PairWrench {
+pub fn block_pair(
+    law: &ContactLaw,
+    a: &BodyView,
+    b: &BodyView,
+    faces: FaceSet,
+    scratch: &mut PairScratch,
+) -> PairWrench {
     let (sa, sb) = (a.shape, b.shape);
     // Frames: x_world = R x_local + c.
     let rab = b.rotation.transpose() * a.rotation; // A-local → B-local
@@ -113,9 +186,13 @@ pub fn block_pair(law: &ContactLaw, a: &BodyView, b: &BodyView, faces: FaceSet, 
     let rba = rab.transpose();
     let tba = a.rotation.transpose() * (b.position - a.position);
     scratch.a_in_b.clear();
-    scratch.a_in_b.extend(sa.vertices.iter().map(|p| Point3::from(rab * p.coords + tab)));
+    scratch
+        .a_in_b
+        .extend(sa.vertices.iter().map(|p| Point3::from(rab * p.coords + tab)));
     scratch.b_in_a.clear();
-    scratch.b_in_a.extend(sb.vertices.iter().map(|p| Point3::from(rba * p.coords + tba)));
+    scratch
+        .b_in_a
+        .extend(sb.vertices.iter().map(|p| Point3::from(rba * p.coords + tba)));
     let (a_lo, a_hi) = bounds(scratch.a_in_b.iter().cloned()); // A's box in B's frame
     let (b_lo, b_hi) = bounds(scratch.b_in_a.iter().cloned()); // B's box in A's frame
     if !overlaps(&a_lo, &a_hi, &sb.aabb_min, &sb.aabb_max) || !overlaps(&b_lo, &b_hi, &sa.aabb_min, &sa.aabb_max) {
@@ -123,47 +200,71 @@ pub fn block_pair(law: &ContactLaw, a: &BodyView, b: &BodyView, faces: FaceSet, 
     }
 
     let d_ab = a.position - b.position;
+    let (na, nb) = (sa.tets.len(), sb.tets.len());
+    let PairScratch {
+        a_in_b,
+        b_in_a,
+        role1,
+        role2,
+        touched,
+    } = scratch;
+    if role1.len() < na * nb {
+        role1.resize(na * nb, RoleSum::default());
+        role2.resize(na * nb, RoleSum::default());
+    }
+    touched.clear();
+    // Role 1: A's faces in B's elements (B's frame). Role 2: B's faces in A's elements (A's frame).
     let mut out = PairWrench::default();
-    for (ea, tet_a) in sa.tets.iter().enumerate() {
-        let ia = sa.tet_vertices[ea];
-        let (alo, ahi) = bounds(ia.iter().map(|&i| scratch.a_in_b[i as usize]));
-        if !overlaps(&alo, &ahi, &sb.aabb_min, &sb.aabb_max) {
+    out.tested_element_pairs += role_integrals(
+        sa,
+        sb,
+        faces,
+        a_in_b,
+        &rab,
+        role1,
+        touched,
+        |ea, eb| ea * nb + eb,
+        role2,
+    );
+    out.tested_element_pairs += role_integrals(
+        sb,
+        sa,
+        faces,
+        b_in_a,
+        &rba,
+        role2,
+        touched,
+        |eb, ea| ea * nb + eb,
+        role1,
+    );
+    let s = law.penalty;
+    for &sl in touched.iter() {
+        let (r1, r2) = (
+            std::mem::take(&mut role1[sl as usize]),
+            std::mem::take(&mut role2[sl as usize]),
+        );
+        // World-frame potential forces and moments (moments about each target's centroid).
+        let f1 = b.rotation * r1.phi_n * (-s); // on A
+        let m1 = b.rotation * r1.phi_x_cross_n * (-s); // about c_B
+        let f2 = a.rotation * r2.phi_n * (-s); // on B
+        let m2 = a.rotation * r2.phi_x_cross_n * (-s); // about c_A
+        let f_phi = f1 - f2;
+        let weight = r1.phi + r2.phi;
+        if !(weight > 0.0) {
             continue;
         }
-        for (eb, tet_b) in sb.tets.iter().enumerate() {
-            if !overlaps(&alo, &ahi, &tet_b.aabb_min, &tet_b.aabb_max) {
-                continue;
-            }
-            out.tested_element_pairs += 1;
-            let mut role1 = RoleSum::default(); // B's frame, forces on A
-            for_each_face(sa, ea, faces, &scratch.a_in_b, &rab, |tri, n| role1.add_triangle(&triangle_in_tetra(tri, tet_b), n));
-            let mut role2 = RoleSum::default(); // A's frame, forces on B
-            for_each_face(sb, eb, faces, &scratch.b_in_a, &rba, |tri, n| role2.add_triangle(&triangle_in_tetra(tri, tet_a), n));
-            if role1.is_empty() && role2.is_empty() {
-                continue;
-            }
-            let s = law.penalty;
-            // World-frame potential forces and moments (moments about each target's centroid).
-            let f1 = b.rotation * role1.phi_n * (-s); // on A
-            let m1 = b.rotation * role1.phi_x_cross_n * (-s); // about c_B
-            let f2 = a.rotation * role2.phi_n * (-s); // on B
-            let m2 = a.rotation * role2.phi_x_cross_n * (-s); // about c_A
-            let f_phi = f1 - f2;
-            let weight = role1.phi + role2.phi;
-            if !(weight > 0.0) {
-                continue;
-            }
-            // x_c − c_A, from role 1 (relative to c_B) and role 2 (relative to c_A).
-            let r_a = (b.rotation * role1.phi_x - d_ab * role1.phi + a.rotation * role2.phi_x) / weight;
-            let r_b = r_a + d_ab;
-            let v_rel = a.velocity_at(&r_a) - b.velocity_at(&r_b);
-            let area = role1.area + role2.area;
-            let Some(extra) = damping_and_friction(law, &f_phi, area, &v_rel) else { continue };
-            out.active_element_pairs += 1;
-            out.force += f_phi + extra;
-            out.torque_a += m1 - d_ab.cross(&f1) - m2 + r_a.cross(&extra);
-            out.torque_b += -m1 + m2 + d_ab.cross(&f2) - r_b.cross(&extra);
-        }
+        // x_c − c_A, from role 1 (relative to c_B) and role 2 (relative to c_A).
+        let r_a = (b.rotation * r1.phi_x - d_ab * r1.phi + a.rotation * r2.phi_x) / weight;
+        let r_b = r_a + d_ab;
+        let v_rel = a.velocity_at(&r_a) - b.velocity_at(&r_b);
+        let area = r1.area + r2.area;
+        let Some(extra) = damping_and_friction(law, &f_phi, area, &v_rel) else {
+            continue;
+        };
+        out.active_element_pairs += 1;
+        out.force += f_phi + extra;
+        out.torque_a += m1 - d_ab.cross(&f1) - m2 + r_a.cross(&extra);
+        out.torque_b += -m1 + m2 + d_ab.cross(&f2) - r_b.cross(&extra);
     }
     out
 }

@@ -2,71 +2,110 @@
 //! clipped against the four sub-tetrahedra of another element (centroid + one face), on each
 //! of which φ = 4 λ_k is linear, and φ is integrated exactly over the clipped polygons.
 
-use crate::geometry::clip::{integrate_linear, Polygon, PolygonIntegrals, MAX_VERTS};
+use crate::geometry::clip::{integrate_linear, Polygon, PolygonIntegrals};
 use crate::geometry::Tetra;
 use nalgebra::{Point3, Vector3};
 
+/// A convex polygon of positions (a face triangle after cuts).
+pub type PositionPolygon = Polygon<3, 16>;
+
 /// ∫ φ_T dΓ, ∫ φ_T x dΓ and the area over the part of triangle `tri` inside element `target`
 /// (all in the target's frame).
-///
-/// The clipping works in the target's barycentric coordinates: T is {λ_m ≥ 0}, and its
-/// sub-tetrahedron k is {λ_m − λ_k ≥ 0, m ≠ k} inside T. Clipping by these linear functions
-/// is exact, and positions are recovered as x = Σ λ_m v_m.
 pub fn triangle_in_tetra(tri: &[Point3<f64>; 3], target: &Tetra) -> PolygonIntegrals {
+    polygon_in_tetra(
+        &PositionPolygon::triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into()),
+        target,
+    )
+}
+
+/// As [`triangle_in_tetra`] for a convex planar polygon.
+///
+/// The clipping works in the target's barycentric coordinates: T is {λ_m ≥ 0}, and on its
+/// sub-tetrahedron k (where λ_k is the smallest) φ = 4 λ_k. The part inside T is split by a
+/// tournament of the planes λ_n = λ_c (current smallest c against the next candidate n),
+/// three levels deep; a split is skipped when every vertex lies on one side, which is the
+/// common case for a thin overlap near one face. All cuts are by linear functions of λ, so
+/// they are exact; positions are recovered as x = Σ λ_m v_m.
+pub fn polygon_in_tetra(poly: &PositionPolygon, target: &Tetra) -> PolygonIntegrals {
+    let mut lam = LambdaPolygon::empty();
+    lam.len = poly.len;
+    for i in 0..poly.len {
+        let v = &poly.verts[i];
+        lam.verts[i] = target.lambdas(&Point3::new(v[0], v[1], v[2]));
+    }
+    let mut tmp = LambdaPolygon::empty();
+    for m in 0..4 {
+        let (mut any_neg, mut all_nonpos) = (false, true);
+        for v in &lam.verts[..lam.len] {
+            any_neg |= v[m] < 0.0;
+            all_nonpos &= v[m] <= 0.0;
+        }
+        if all_nonpos {
+            return PolygonIntegrals::default(); // wholly outside face m
+        }
+        if any_neg {
+            lam.clip_into(&mut tmp, |v| v[m]);
+            std::mem::swap(&mut lam, &mut tmp);
+            if lam.is_empty() {
+                return PolygonIntegrals::default();
+            }
+        }
+    }
     let mut out = PolygonIntegrals::default();
-    let l = [target.lambdas(&tri[0]), target.lambdas(&tri[1]), target.lambdas(&tri[2])];
-    // Cheap rejection: the whole triangle lies on the outer side of one face.
-    for m in 0..4 {
-        if l[0][m] <= 0.0 && l[1][m] <= 0.0 && l[2][m] <= 0.0 {
-            return out;
-        }
-    }
-    let mut inside = Polygon::<4>::triangle(l[0], l[1], l[2]);
-    for m in 0..4 {
-        if l.iter().any(|v| v[m] < 0.0) {
-            inside = inside.clip(|v| v[m]);
-            if inside.is_empty() {
-                return out;
-            }
-        }
-    }
-    let mut xs = [Point3::origin(); MAX_VERTS];
-    let mut phis = [0.0; MAX_VERTS];
-    for k in 0..4 {
-        let mut region = inside;
-        for m in (0..4).filter(|&m| m != k) {
-            let (mut any_neg, mut all_nonpos) = (false, true);
-            for v in &region.verts[..region.len] {
-                let d = v[m] - v[k];
-                any_neg |= d < 0.0;
-                all_nonpos &= d <= 0.0;
-            }
-            if all_nonpos {
-                region.len = 0;
-                break;
-            }
-            if any_neg {
-                region = region.clip(|v| v[m] - v[k]);
-                if region.is_empty() {
-                    break;
-                }
-            }
-        }
-        if region.is_empty() {
-            continue;
-        }
-        for i in 0..region.len {
-            let lam = &region.verts[i];
-            let mut x = Vector3::zeros();
-            for m in 0..4 {
-                x += target.vertices[m].coords * lam[m];
-            }
-            xs[i] = Point3::from(x);
-            phis[i] = 4.0 * lam[k];
-        }
-        out += integrate_linear(&xs[..region.len], &phis[..region.len]);
-    }
+    tournament(&lam, 0, 1, target, &mut out);
     out
+}
+
+/// Splits `poly` (inside T) by which of λ_c (the smallest so far) and λ_n is smaller, and
+/// recurses to the next candidate; at the end integrates φ = 4 λ_c.
+fn tournament(poly: &LambdaPolygon, c: usize, n: usize, target: &Tetra, out: &mut PolygonIntegrals) {
+    if n == 4 {
+        *out += integrate_lambda_polygon(poly, target, c);
+        return;
+    }
+    let (mut any_neg, mut any_pos) = (false, false);
+    for v in &poly.verts[..poly.len] {
+        let d = v[n] - v[c];
+        any_neg |= d < 0.0;
+        any_pos |= d > 0.0;
+    }
+    match (any_pos, any_neg) {
+        (_, false) => tournament(poly, c, n + 1, target, out),
+        (false, true) => tournament(poly, n, n + 1, target, out),
+        (true, true) => {
+            let mut part = LambdaPolygon::empty();
+            poly.clip_into(&mut part, |v| v[n] - v[c]);
+            if !part.is_empty() {
+                tournament(&part, c, n + 1, target, out);
+            }
+            poly.clip_into(&mut part, |v| v[c] - v[n]);
+            if !part.is_empty() {
+                tournament(&part, n, n + 1, target, out);
+            }
+        }
+    }
+}
+
+/// A polygon in barycentric coordinates: a cut face (≤ 9 vertices) cut by the 4 element
+/// faces and up to 3 tournament planes.
+type LambdaPolygon = Polygon<4, 16>;
+
+/// Integrals of φ = 4 λ_k over a polygon given in the target's barycentric coordinates;
+/// positions are x = Σ λ_m v_m.
+#[inline]
+fn integrate_lambda_polygon(region: &LambdaPolygon, target: &Tetra, k: usize) -> PolygonIntegrals {
+    let mut xs = [Point3::origin(); 16];
+    let mut phis = [0.0; 16];
+    for i in 0..region.len {
+        let lam = &region.verts[i];
+        let mut x = Vector3::zeros();
+        for m in 0..4 {
+            x += target.vertices[m].coords * lam[m];
+        }
+        xs[i] = Point3::from(x);
+        phis[i] = 4.0 * lam[k];
+    }
+    integrate_linear(&xs[..region.len], &phis[..region.len])
 }
 
 /// Sum over a contactor's face triangles clipped against one target element, in the target's

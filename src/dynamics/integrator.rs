@@ -24,7 +24,12 @@ pub fn kick(bodies: &mut Bodies, force: &[Vector3<f64>], torque: &[Vector3<f64>]
 pub fn drift(bodies: &mut Bodies, dt: f64) {
     for j in 0..bodies.len() {
         bodies.position[j] += bodies.velocity[j] * dt;
-        let q = free_rotation(&bodies.orientation[j], &bodies.angular_momentum[j], &bodies.inertia[j], dt);
+        let q = free_rotation(
+            &bodies.orientation[j],
+            &bodies.angular_momentum[j],
+            &bodies.inertia[j],
+            dt,
+        );
         bodies.orientation[j] = q;
         bodies.rotation[j] = q.to_rotation_matrix().into_inner();
     }
@@ -32,7 +37,12 @@ pub fn drift(bodies: &mut Bodies, dt: f64) {
 
 /// Orientation after a torque-free rotation of duration `dt` with world angular momentum
 /// `l` and principal moments `inertia` (symmetric principal-axis splitting).
-pub fn free_rotation(q: &UnitQuaternion<f64>, l: &Vector3<f64>, inertia: &Vector3<f64>, dt: f64) -> UnitQuaternion<f64> {
+pub fn free_rotation(
+    q: &UnitQuaternion<f64>,
+    l: &Vector3<f64>,
+    inertia: &Vector3<f64>,
+    dt: f64,
+) -> UnitQuaternion<f64> {
     let mut q = *q;
     let mut lb = q.inverse_transform_vector(l);
     for (axis, frac) in [(0, 0.5), (1, 0.5), (2, 1.0), (1, 0.5), (0, 0.5)] {

@@ -13,7 +13,11 @@ pub struct Physics {
 
 impl Default for Physics {
     fn default() -> Self {
-        Physics { gravity: 9.81, water_density: 1010.0, ice_density: 920.0 }
+        Physics {
+            gravity: 9.81,
+            water_density: 1010.0,
+            ice_density: 920.0,
+        }
     }
 }
 

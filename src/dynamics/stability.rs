@@ -34,7 +34,12 @@ pub fn damped_leapfrog_limit(omega: f64, zeta: f64) -> f64 {
 }
 
 /// The critical time step over all shapes (see the module docs).
-pub fn critical_time_step(shapes: &[BlockShape], penalty: f64, damping: f64, boundary_potential_depth: f64) -> Option<CriticalStep> {
+pub fn critical_time_step(
+    shapes: &[BlockShape],
+    penalty: f64,
+    damping: f64,
+    boundary_potential_depth: f64,
+) -> Option<CriticalStep> {
     let mut best: Option<CriticalStep> = None;
     for (i, sh) in shapes.iter().enumerate() {
         let a = sh.max_face_area();
@@ -46,7 +51,12 @@ pub fn critical_time_step(shapes: &[BlockShape], penalty: f64, damping: f64, bou
         let zeta = 4.0 * c / (2.0 * sh.mass * omega);
         let dt = damped_leapfrog_limit(omega, zeta);
         if best.as_ref().is_none_or(|b| dt < b.dt) {
-            best = Some(CriticalStep { dt, omega, zeta, shape: i });
+            best = Some(CriticalStep {
+                dt,
+                omega,
+                zeta,
+                shape: i,
+            });
         }
     }
     best

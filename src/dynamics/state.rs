@@ -40,7 +40,15 @@ impl Bodies {
 
     /// Adds a block with the given centroid pose and velocities; `angular_velocity` is in
     /// the world frame (rad/s).
-    pub fn push(&mut self, shape_index: u32, shape: &BlockShape, position: Vector3<f64>, orientation: UnitQuaternion<f64>, velocity: Vector3<f64>, angular_velocity: Vector3<f64>) {
+    pub fn push(
+        &mut self,
+        shape_index: u32,
+        shape: &BlockShape,
+        position: Vector3<f64>,
+        orientation: UnitQuaternion<f64>,
+        velocity: Vector3<f64>,
+        angular_velocity: Vector3<f64>,
+    ) {
         let r = orientation.to_rotation_matrix().into_inner();
         let l = r * Vector3::from_iterator((0..3).map(|i| shape.inertia[i] * (r.transpose() * angular_velocity)[i]));
         self.shape.push(shape_index);
@@ -68,6 +76,7 @@ impl Bodies {
     pub fn kinetic_energy(&self, j: usize) -> f64 {
         let lb = self.rotation[j].transpose() * self.angular_momentum[j];
         let i = &self.inertia[j];
-        0.5 * self.mass[j] * self.velocity[j].norm_squared() + 0.5 * (lb.x * lb.x / i.x + lb.y * lb.y / i.y + lb.z * lb.z / i.z)
+        0.5 * self.mass[j] * self.velocity[j].norm_squared()
+            + 0.5 * (lb.x * lb.x / i.x + lb.y * lb.y / i.y + lb.z * lb.z / i.z)
     }
 }

@@ -49,6 +49,10 @@ pub struct BlockShape {
     /// Local bounding box.
     pub aabb_min: Point3<f64>,
     pub aabb_max: Point3<f64>,
+    /// The planes of the block's faces (outward unit normal n, offset o: inside is
+    /// o − n·x ≥ 0), one per flat face. The contact kernel cuts a face of the other block
+    /// to the part inside this block before it visits the elements.
+    pub face_planes: Vec<(Vector3<f64>, f64)>,
 }
 
 /// Why a block could not be built.
@@ -127,13 +131,22 @@ impl BlockShape {
 
         // Local (principal-frame) vertices.
         let rinv = rotation.inverse();
-        let local: Vec<Point3<f64>> = vertices.iter().map(|p| Point3::from(rinv * (p.coords - centroid))).collect();
+        let local: Vec<Point3<f64>> = vertices
+            .iter()
+            .map(|p| Point3::from(rinv * (p.coords - centroid)))
+            .collect();
         let mut elems = Vec::with_capacity(tets.len());
         let mut tet_vertices = Vec::with_capacity(tets.len());
         for t in &tets {
             // Tetra::new may reorder to a positive orientation; keep the index order in step.
             let mut idx = *t;
-            if super::tetra::signed_volume(&local[idx[0] as usize], &local[idx[1] as usize], &local[idx[2] as usize], &local[idx[3] as usize]) < 0.0 {
+            if super::tetra::signed_volume(
+                &local[idx[0] as usize],
+                &local[idx[1] as usize],
+                &local[idx[2] as usize],
+                &local[idx[3] as usize],
+            ) < 0.0
+            {
                 idx.swap(2, 3);
             }
             elems.push(Tetra::new(idx.map(|i| local[i as usize])).ok_or(ShapeError::Degenerate)?);
@@ -167,7 +180,12 @@ impl BlockShape {
                     tri.swap(1, 2);
                     n = -n;
                 }
-                boundary.push(BoundaryTriangle { vertices: tri, normal: n, tet: e as u32, height: tet.heights[k] });
+                boundary.push(BoundaryTriangle {
+                    vertices: tri,
+                    normal: n,
+                    tet: e as u32,
+                    height: tet.heights[k],
+                });
             }
             tet_boundary.push((start, boundary.len() as u32));
         }
@@ -179,6 +197,10 @@ impl BlockShape {
             aabb_max = aabb_max.sup(p);
         }
         let bounding_radius = local.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
+        let face_planes = group_faces(&local, &boundary, bounding_radius)
+            .into_iter()
+            .map(|(n, o, _)| (n, o))
+            .collect();
         Ok(BlockShape {
             vertices: local,
             tets: elems,
@@ -194,6 +216,7 @@ impl BlockShape {
             bounding_radius,
             aabb_min,
             aabb_max,
+            face_planes,
         })
     }
 
@@ -205,19 +228,30 @@ impl BlockShape {
 
     /// Area of the largest flat face (m²): coplanar boundary triangles are summed.
     pub fn max_face_area(&self) -> f64 {
-        let mut faces: Vec<(Vector3<f64>, f64, f64)> = Vec::new(); // (normal, offset, area)
-        for b in &self.boundary {
-            let [p, q, r] = b.vertices.map(|i| self.vertices[i as usize]);
-            let area = 0.5 * (q - p).cross(&(r - p)).norm();
-            let off = b.normal.dot(&p.coords);
-            let tol = 1e-9 * self.bounding_radius.max(1e-9);
-            match faces.iter_mut().find(|f| (f.0 - b.normal).norm() < 1e-9 && (f.1 - off).abs() < tol) {
-                Some(f) => f.2 += area,
-                None => faces.push((b.normal, off, area)),
-            }
-        }
-        faces.iter().map(|f| f.2).fold(0.0, f64::max)
+        group_faces(&self.vertices, &self.boundary, self.bounding_radius)
+            .iter()
+            .map(|f| f.2)
+            .fold(0.0, f64::max)
     }
+}
+
+/// Boundary triangles grouped into flat faces: (outward normal, plane offset, area).
+fn group_faces(vertices: &[Point3<f64>], boundary: &[BoundaryTriangle], radius: f64) -> Vec<(Vector3<f64>, f64, f64)> {
+    let mut faces: Vec<(Vector3<f64>, f64, f64)> = Vec::new();
+    let tol = 1e-9 * radius.max(1e-9);
+    for b in boundary {
+        let [p, q, r] = b.vertices.map(|i| vertices[i as usize]);
+        let area = 0.5 * (q - p).cross(&(r - p)).norm();
+        let off = b.normal.dot(&p.coords);
+        match faces
+            .iter_mut()
+            .find(|f| (f.0 - b.normal).norm() < 1e-9 && (f.1 - off).abs() < tol)
+        {
+            Some(f) => f.2 += area,
+            None => faces.push((b.normal, off, area)),
+        }
+    }
+    faces
 }
 
 /// Principal axes of a symmetric inertia tensor: the rotation whose columns are the axes
@@ -249,7 +283,11 @@ mod tests {
         assert_eq!(b.tets.len(), 6);
         assert_eq!(b.boundary.len(), 12, "a box face is 2 triangles");
         assert!((b.mass - m).abs() < 1e-12 * m);
-        let expect = Vector3::new(m * (ly * ly + lz * lz) / 12.0, m * (lx * lx + lz * lz) / 12.0, m * (lx * lx + ly * ly) / 12.0);
+        let expect = Vector3::new(
+            m * (ly * ly + lz * lz) / 12.0,
+            m * (lx * lx + lz * lz) / 12.0,
+            m * (lx * lx + ly * ly) / 12.0,
+        );
         assert!((b.inertia - expect).norm() < 1e-12 * expect.norm());
         for t in &b.tets {
             assert!((t.volume - lx * ly * lz / 6.0).abs() < 1e-14);
@@ -262,7 +300,13 @@ mod tests {
     #[test]
     fn hull_of_box_corners_matches_the_box() {
         let pts: Vec<Point3<f64>> = (0..8)
-            .map(|i| Point3::new(if i & 1 != 0 { 1.3 } else { 0.2 }, if i & 2 != 0 { 0.2 } else { 0.0 }, if i & 4 != 0 { 0.5 } else { -0.4 }))
+            .map(|i| {
+                Point3::new(
+                    if i & 1 != 0 { 1.3 } else { 0.2 },
+                    if i & 2 != 0 { 0.2 } else { 0.0 },
+                    if i & 4 != 0 { 0.5 } else { -0.4 },
+                )
+            })
             .collect();
         let hull = BlockShape::convex_hull(&pts, 920.0).unwrap();
         let bx = BlockShape::cuboid([1.1, 0.2, 0.9], 920.0).unwrap();
@@ -279,10 +323,16 @@ mod tests {
 
     #[test]
     fn every_boundary_normal_points_out_of_the_block() {
-        let pts: Vec<Point3<f64>> = [[0.0, 0.0, 0.0], [1.0, 0.1, 0.0], [0.3, 0.9, 0.2], [0.2, 0.3, 1.1], [0.8, 0.7, 0.9]]
-            .iter()
-            .map(|p| Point3::new(p[0], p[1], p[2]))
-            .collect();
+        let pts: Vec<Point3<f64>> = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.1, 0.0],
+            [0.3, 0.9, 0.2],
+            [0.2, 0.3, 1.1],
+            [0.8, 0.7, 0.9],
+        ]
+        .iter()
+        .map(|p| Point3::new(p[0], p[1], p[2]))
+        .collect();
         let b = BlockShape::convex_hull(&pts, 900.0).unwrap();
         for t in &b.boundary {
             let p = b.vertices[t.vertices[0] as usize];

@@ -6,23 +6,40 @@
 
 use nalgebra::{Point3, Vector3};
 
-/// Most vertices a clipped polygon can have here (3 + one per clipping plane).
-pub const MAX_VERTS: usize = 16;
+/// Most vertices a clipped polygon can have here. A triangle cut by k planes has at most
+/// 3 + k vertices: a tetrahedron's sub-tetrahedron is 4 planes (7 vertices at most); the
+/// analytic boundaries cut with a few more, and a cut that would overflow is caught by a
+/// debug assertion and refused by `push` (the boundary code keeps its cuts below this).
+pub const MAX_VERTS: usize = 24;
 
-/// A convex polygon whose vertices carry `N` coordinates (positions, or barycentric λ).
+/// A convex polygon whose vertices carry `N` coordinates (positions, or barycentric λ),
+/// with room for `CAP` vertices.
 #[derive(Clone, Copy, Debug)]
-pub struct Polygon<const N: usize> {
-    pub verts: [[f64; N]; MAX_VERTS],
+pub struct Polygon<const N: usize, const CAP: usize = MAX_VERTS> {
+    pub verts: [[f64; N]; CAP],
     pub len: usize,
 }
 
-impl<const N: usize> Polygon<N> {
+impl<const N: usize, const CAP: usize> Polygon<N, CAP> {
+    pub fn empty() -> Self {
+        Polygon {
+            verts: [[0.0; N]; CAP],
+            len: 0,
+        }
+    }
+
     pub fn triangle(a: [f64; N], b: [f64; N], c: [f64; N]) -> Self {
-        let mut verts = [[0.0; N]; MAX_VERTS];
-        verts[0] = a;
-        verts[1] = b;
-        verts[2] = c;
-        Polygon { verts, len: 3 }
+        let mut p = Self::empty();
+        p.set_triangle(a, b, c);
+        p
+    }
+
+    #[inline]
+    pub fn set_triangle(&mut self, a: [f64; N], b: [f64; N], c: [f64; N]) {
+        self.verts[0] = a;
+        self.verts[1] = b;
+        self.verts[2] = c;
+        self.len = 3;
     }
 
     pub fn is_empty(&self) -> bool {
@@ -34,18 +51,21 @@ impl<const N: usize> Polygon<N> {
     /// vertex coordinates.
     #[inline]
     pub fn clip(&self, f: impl Fn(&[f64; N]) -> f64) -> Self {
-        let mut vals = [0.0; MAX_VERTS];
-        for i in 0..self.len {
-            vals[i] = f(&self.verts[i]);
-        }
-        self.clip_with_values(&vals)
+        let mut out = Self::empty();
+        self.clip_into(&mut out, f);
+        out
     }
 
-    /// As [`Self::clip`], with the function's values at the vertices given.
-    pub fn clip_with_values(&self, vals: &[f64; MAX_VERTS]) -> Self {
-        let mut out = Polygon { verts: [[0.0; N]; MAX_VERTS], len: 0 };
+    /// As [`Self::clip`], writing into `out` (no copy of the polygon is made).
+    #[inline]
+    pub fn clip_into(&self, out: &mut Self, f: impl Fn(&[f64; N]) -> f64) {
+        out.len = 0;
         if self.len == 0 {
-            return out;
+            return;
+        }
+        let mut vals = [0.0; CAP];
+        for i in 0..self.len {
+            vals[i] = f(&self.verts[i]);
         }
         for i in 0..self.len {
             let j = if i + 1 == self.len { 0 } else { i + 1 };
@@ -62,13 +82,12 @@ impl<const N: usize> Polygon<N> {
                 out.push(p);
             }
         }
-        out
     }
 
     #[inline]
     fn push(&mut self, p: [f64; N]) {
-        debug_assert!(self.len < MAX_VERTS);
-        if self.len < MAX_VERTS {
+        debug_assert!(self.len < CAP, "clipped polygon overflows its {CAP} vertices");
+        if self.len < CAP {
             self.verts[self.len] = p;
             self.len += 1;
         }
@@ -132,7 +151,11 @@ mod tests {
     #[test]
     fn linear_integral_matches_the_triangle_moments() {
         // φ = x on the unit right triangle: ∫ x = 1/6, ∫ x·x = 1/12, ∫ x·y = 1/24.
-        let xs = [Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)];
+        let xs = [
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(1.0, 0.0, 0.0),
+            Point3::new(0.0, 1.0, 0.0),
+        ];
         let ig = integrate_linear(&xs, &[0.0, 1.0, 0.0]);
         assert!((ig.phi - 1.0 / 6.0).abs() < 1e-15);
         assert!((ig.phi_x.x - 1.0 / 12.0).abs() < 1e-15);

@@ -67,7 +67,14 @@ impl Tetra {
             aabb_min = aabb_min.inf(p);
             aabb_max = aabb_max.sup(p);
         }
-        Some(Tetra { vertices: v, lambda_rows: rows, heights, volume: vol, aabb_min, aabb_max })
+        Some(Tetra {
+            vertices: v,
+            lambda_rows: rows,
+            heights,
+            volume: vol,
+            aabb_min,
+            aabb_max,
+        })
     }
 
     /// Barycentric coordinates λ_0..λ_3 of a point (local frame).
@@ -93,7 +100,10 @@ impl Tetra {
 
     /// Centroid (m).
     pub fn centroid(&self) -> Point3<f64> {
-        Point3::from((self.vertices[0].coords + self.vertices[1].coords + self.vertices[2].coords + self.vertices[3].coords) / 4.0)
+        Point3::from(
+            (self.vertices[0].coords + self.vertices[1].coords + self.vertices[2].coords + self.vertices[3].coords)
+                / 4.0,
+        )
     }
 
     /// ∫_T x xᵀ dV about the frame origin (m⁵): V/20 · (Σ vᵢvᵢᵀ + (Σ vᵢ)(Σ vᵢ)ᵀ),

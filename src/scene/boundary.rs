@@ -24,7 +24,10 @@ impl Plane {
     /// The plane through `point` bounding a solid whose outward normal is `normal`.
     pub fn through(point: &Point3<f64>, normal: &Vector3<f64>) -> Self {
         let n = normal.normalize();
-        Plane { normal: n, offset: n.dot(&point.coords) }
+        Plane {
+            normal: n,
+            offset: n.dot(&point.coords),
+        }
     }
     #[inline]
     pub fn depth(&self, x: &Point3<f64>) -> f64 {
@@ -50,7 +53,12 @@ pub struct IndenterMotion {
 impl IndenterMotion {
     /// Held in place for ever.
     pub fn fixed() -> Self {
-        IndenterMotion { start_time: f64::INFINITY, speed: 0.0, acceleration: 1.0, max_displacement: 0.0 }
+        IndenterMotion {
+            start_time: f64::INFINITY,
+            speed: 0.0,
+            acceleration: 1.0,
+            max_displacement: 0.0,
+        }
     }
 
     /// Downward displacement δ(t) (m) and downward speed (m/s) at time t.
@@ -81,10 +89,19 @@ pub enum BoundaryKind {
     /// The level ice sheet: the half-space y ≥ `bottom_y`, with a vertical prismatic hole
     /// around the y axis (the indenter's plug), bounded by `hole` planes (outward normals of
     /// the hole prism). Empty `hole` means no hole.
-    Sheet { bottom_y: f64, hole: Vec<Plane>, hole_radius: f64 },
+    Sheet {
+        bottom_y: f64,
+        hole: Vec<Plane>,
+        hole_radius: f64,
+    },
     /// The indenter: a vertical prism around the y axis, infinite upward, bottom face at
     /// `bottom_y0 − δ(t)`; `sides` are its side planes at rest (vertical, so they do not move).
-    Indenter { bottom_y0: f64, radius: f64, sides: Vec<Plane>, motion: IndenterMotion },
+    Indenter {
+        bottom_y0: f64,
+        radius: f64,
+        sides: Vec<Plane>,
+        motion: IndenterMotion,
+    },
 }
 
 /// One boundary of the scene.
@@ -106,7 +123,10 @@ pub fn prism_sides(cx: f64, cz: f64, radius: f64, sides: usize) -> Vec<Plane> {
         .map(|g| {
             let th = 2.0 * std::f64::consts::PI * (g as f64 + 0.5) / n;
             let m = Vector3::new(th.cos(), 0.0, th.sin());
-            Plane { normal: m, offset: r_in + m.x * cx + m.z * cz }
+            Plane {
+                normal: m,
+                offset: r_in + m.x * cx + m.z * cz,
+            }
         })
         .collect()
 }
@@ -114,7 +134,13 @@ pub fn prism_sides(cx: f64, cz: f64, radius: f64, sides: usize) -> Vec<Plane> {
 impl Boundary {
     /// A fixed half-space wall; `normal` points from the wall into the pool.
     pub fn wall(name: &str, point: Point3<f64>, normal_into_pool: Vector3<f64>) -> Self {
-        Boundary { name: name.into(), kind: BoundaryKind::HalfSpace { plane: Plane::through(&point, &normal_into_pool) }, friction: 0.0 }
+        Boundary {
+            name: name.into(),
+            kind: BoundaryKind::HalfSpace {
+                plane: Plane::through(&point, &normal_into_pool),
+            },
+            friction: 0.0,
+        }
     }
 
     /// The four walls of a square pool of side `side` centred on the y axis.
@@ -131,13 +157,34 @@ impl Boundary {
     /// The level ice sheet with its bottom at `bottom_y` and a hole of radius `hole_radius`
     /// (0: no hole) around the y axis.
     pub fn sheet(bottom_y: f64, hole_radius: f64, sides: usize) -> Self {
-        let hole = if hole_radius > 0.0 { prism_sides(0.0, 0.0, hole_radius, sides) } else { Vec::new() };
-        Boundary { name: "sheet".into(), kind: BoundaryKind::Sheet { bottom_y, hole, hole_radius }, friction: 0.0 }
+        let hole = if hole_radius > 0.0 {
+            prism_sides(0.0, 0.0, hole_radius, sides)
+        } else {
+            Vec::new()
+        };
+        Boundary {
+            name: "sheet".into(),
+            kind: BoundaryKind::Sheet {
+                bottom_y,
+                hole,
+                hole_radius,
+            },
+            friction: 0.0,
+        }
     }
 
     /// The indenter of radius `radius` around the y axis with its bottom at `bottom_y0` at rest.
     pub fn indenter(bottom_y0: f64, radius: f64, sides: usize, motion: IndenterMotion) -> Self {
-        Boundary { name: "indenter".into(), kind: BoundaryKind::Indenter { bottom_y0, radius, sides: prism_sides(0.0, 0.0, radius, sides), motion }, friction: 0.0 }
+        Boundary {
+            name: "indenter".into(),
+            kind: BoundaryKind::Indenter {
+                bottom_y0,
+                radius,
+                sides: prism_sides(0.0, 0.0, radius, sides),
+                motion,
+            },
+            friction: 0.0,
+        }
     }
 
     /// Velocity of the boundary's material at time t (m/s).
@@ -169,9 +216,13 @@ impl Boundary {
     pub fn may_touch(&self, lo: &Point3<f64>, hi: &Point3<f64>, t: f64) -> bool {
         match &self.kind {
             BoundaryKind::HalfSpace { plane } => {
-                // Deepest corner of the box below the plane.
+                // The corner of the box deepest inside the solid (smallest n·x).
                 let n = plane.normal;
-                let corner = Point3::new(if n.x > 0.0 { hi.x } else { lo.x }, if n.y > 0.0 { hi.y } else { lo.y }, if n.z > 0.0 { hi.z } else { lo.z });
+                let corner = Point3::new(
+                    if n.x > 0.0 { lo.x } else { hi.x },
+                    if n.y > 0.0 { lo.y } else { hi.y },
+                    if n.z > 0.0 { lo.z } else { hi.z },
+                );
                 plane.depth(&corner) >= 0.0
             }
             BoundaryKind::Sheet { bottom_y, .. } => hi.y >= *bottom_y,
@@ -180,5 +231,35 @@ impl Boundary {
                 hi.y >= self.indenter_bottom(t).unwrap() && lo.x <= r && hi.x >= -r && lo.z <= r && hi.z >= -r
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn indenter_accelerates_then_moves_at_constant_speed() {
+        let m = IndenterMotion {
+            start_time: 1.0,
+            speed: 0.05,
+            acceleration: 0.025,
+            max_displacement: 0.7,
+        };
+        assert_eq!(m.displacement_and_speed(0.5), (0.0, 0.0));
+        // 2 s to reach 50 mm/s, covering ½ a t² = 50 mm.
+        let (d, v) = m.displacement_and_speed(2.0);
+        assert!((d - 0.0125).abs() < 1e-15 && (v - 0.025).abs() < 1e-15);
+        let (d, v) = m.displacement_and_speed(5.0);
+        assert!((d - (0.05 + 0.05 * 2.0)).abs() < 1e-15 && v == 0.05);
+        assert_eq!(m.displacement_and_speed(100.0), (0.7, 0.0));
+    }
+
+    #[test]
+    fn polygon_of_a_circle_has_the_circle_area() {
+        let sides = prism_sides(0.0, 0.0, 2.35, 64);
+        let r_in = sides[0].offset;
+        let area = 64.0 * r_in * r_in * (std::f64::consts::PI / 64.0).tan();
+        assert!((area - std::f64::consts::PI * 2.35 * 2.35).abs() < 1e-12 * area);
     }
 }

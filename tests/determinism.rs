@@ -1,0 +1,64 @@
+//! Determinism: the same scenario gives bitwise the same records on 1 and 2 threads.
+
+use keelsim::scenario::Scenario;
+use std::path::Path;
+
+/// 48 blocks pressed into each other (1 mm overlaps, small random tilts) against the walls,
+/// the sheet and a punching indenter: every kind of contact is active from the first step.
+const DENSE: &str = r#"
+[run]
+steps = 1000
+output_interval_s = 0.01
+[numerics]
+dt_s = 2e-4
+friction = 0.3
+[pool]
+side_m = 4.098
+[sheet]
+bottom_y_m = 0.0
+[indenter]
+diameter_m = 1.6
+bottom_y_m = -0.03
+speed_m_s = 0.05
+acceleration_m_s2 = 0.025
+[[block_lattice]]
+size_m = [1.0, 0.2, 1.0]
+origin_m = [-1.5495, -0.533, -1.5495]
+count = [4, 3, 4]
+spacing_m = [1.033, 0.199, 1.033]
+tilt_deg = 0.2
+seed = 5
+"#;
+
+fn run_with_threads(threads: usize, dir: &Path) -> Vec<u8> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let sc = Scenario::parse(DENSE, "dense").unwrap();
+        let (mut world, settings) = sc.build("dense").unwrap();
+        keelsim::run::run(&mut world, &settings, dir, false).unwrap();
+        assert!(
+            world.stats.active_element_pairs > 0,
+            "the scene must be dense: blocks in contact"
+        );
+        // Every boundary was pushed at some record.
+        let text = std::fs::read_to_string(dir.join("boundaries.csv")).unwrap();
+        for b in &world.boundaries {
+            let pushed = text
+                .lines()
+                .filter(|l| l.split(',').nth(2) == Some(b.name.as_str()))
+                .any(|l| l.split(',').skip(3).take(3).any(|v| v.parse::<f64>().unwrap() != 0.0));
+            assert!(pushed, "boundary {} never touched", b.name);
+        }
+    });
+    std::fs::read(dir.join("blocks.csv")).unwrap()
+}
+
+#[test]
+fn dense_run_is_bitwise_identical_on_one_and_two_threads() {
+    let base = std::env::temp_dir().join(format!("keelsim_determinism_{}", std::process::id()));
+    let one = run_with_threads(1, &base.join("t1"));
+    let two = run_with_threads(2, &base.join("t2"));
+    assert!(one.len() > 10_000);
+    assert!(one == two, "blocks.csv differs between 1 and 2 threads");
+    let _ = std::fs::remove_dir_all(&base);
+}

@@ -1,0 +1,98 @@
+//! Scenario files: bad input is refused with the file, the key, the value and what is
+//! allowed; the time step is checked against the critical estimate.
+
+use keelsim::scenario::{LoadError, Scenario};
+
+const GOOD: &str = r#"
+[run]
+steps = 0
+[numerics]
+dt_s = 1e-4
+[sheet]
+[[blocks]]
+size_m = [1.1, 0.2, 1.1]
+position_m = [0.0, -0.1, 0.0]
+"#;
+
+fn build_err(text: &str) -> String {
+    match Scenario::parse(text, "case.toml").and_then(|s| s.build("case.toml").map(|_| ())) {
+        Ok(()) => panic!("expected an error for:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn a_good_scenario_builds_and_runs_zero_steps() {
+    let sc = Scenario::parse(GOOD, "good.toml").unwrap();
+    let (mut w, settings) = sc.build("good.toml").unwrap();
+    assert_eq!(settings.steps, 0);
+    let dir = std::env::temp_dir().join(format!("keelsim_zero_{}", std::process::id()));
+    let out = keelsim::run::run(&mut w, &settings, &dir, false).unwrap();
+    assert_eq!(out.records, 1);
+    let csv = std::fs::read_to_string(dir.join("blocks.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 2, "header and the initial state");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn unknown_keys_are_rejected_with_their_name() {
+    let e = build_err(&GOOD.replace("dt_s = 1e-4", "dt_s = 1e-4\ntime_step = 2"));
+    assert!(e.contains("case.toml") && e.contains("time_step"), "{e}");
+}
+
+#[test]
+fn bad_values_name_file_key_value_and_range() {
+    let e = build_err(&GOOD.replace("dt_s = 1e-4", "dt_s = -1e-4"));
+    assert!(
+        e.contains("case.toml") && e.contains("numerics.dt_s") && e.contains("-0.0001") && e.contains("> 0"),
+        "{e}"
+    );
+    let e = build_err(&GOOD.replace("size_m = [1.1, 0.2, 1.1]", "size_m = [1.1, 0.0, 1.1]"));
+    assert!(e.contains("blocks[0].size_m[1]") && e.contains("> 0"), "{e}");
+    let e = build_err(&format!("{GOOD}\n[numerics2]\n"));
+    assert!(e.contains("numerics2"), "{e}");
+    let e = build_err(&GOOD.replace(
+        "[sheet]",
+        "[sheet]\n[pool]\nside_m = 4.0\n[indenter]\ndiameter_m = 4.7\nbottom_y_m = -0.03",
+    ));
+    assert!(e.contains("indenter.diameter_m") && e.contains("pool.side_m"), "{e}");
+    let e = build_err(&GOOD.replace("[sheet]", "[sheet]\n[indenter]\ndiameter_m = 2.0\nbottom_y_m = 0.05"));
+    assert!(e.contains("indenter.bottom_y_m") && e.contains("δ0"), "{e}");
+    let e = build_err(
+        &GOOD
+            .replace("friction", "x")
+            .replace("dt_s = 1e-4", "dt_s = 1e-4\nfriction = 3.0"),
+    );
+    assert!(e.contains("numerics.friction") && e.contains("[0, 2]"), "{e}");
+}
+
+#[test]
+fn a_time_step_above_the_estimate_is_refused_unless_overridden() {
+    let sc = Scenario::parse(GOOD, "good.toml").unwrap();
+    let (w, _) = sc.build("good.toml").unwrap();
+    let est = w.critical_step.clone().unwrap().dt;
+    let above = GOOD.replace("dt_s = 1e-4", &format!("dt_s = {}", est * 1.01));
+    let e = build_err(&above);
+    assert!(
+        e.contains("numerics.dt_s") && e.contains("critical time step") && e.contains("allow_dt_above_estimate"),
+        "{e}"
+    );
+    let forced = above.replace("[numerics]", "[numerics]\nallow_dt_above_estimate = true");
+    let (w, _) = Scenario::parse(&forced, "f.toml").unwrap().build("f.toml").unwrap();
+    assert!(w.warnings.iter().any(|m| m.contains("above the critical time step")));
+    // Just below the estimate is accepted without a warning.
+    let below = GOOD.replace("dt_s = 1e-4", &format!("dt_s = {}", est * 0.99));
+    let (w, _) = Scenario::parse(&below, "b.toml").unwrap().build("b.toml").unwrap();
+    assert!(w.warnings.is_empty());
+}
+
+#[test]
+fn the_built_in_scenario_parses_and_builds() {
+    let (w, s) = Scenario::default_scenario().build("default").unwrap();
+    assert_eq!(w.bodies.len(), 75);
+    assert!(s.steps > 0);
+    assert!(matches!(
+        Scenario::parse("[run]\nsteps = -1", "x.toml"),
+        Err(LoadError::Parse(..))
+    ));
+}
