@@ -20,34 +20,40 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-/// A packed rubble of `n` boxes of 1.101 × 0.2 × 1.101 m in layers under a sheet inside a
-/// square pool: each block overlaps its six lattice neighbours by about 1 mm and is tilted
-/// by up to 0.1° at random, so every block has several active, slightly skewed contacts.
-pub fn packed_rubble(n: usize, seed: u64, numerics: Numerics) -> World {
+/// A packed rubble of `n` boxes in a brick bond under a sheet inside a square pool.
+///
+/// Blocks are 0.2 m thick with sides drawn from 1.1 ± 0.1 m (seeded), on a 1.1 m grid with
+/// gaps between the blocks of a layer; every other layer is shifted by half a cell, so each
+/// block touches four blocks below and four above through partial face contacts. Released at
+/// rest, the buoyancy presses the layers together against the sheet, so the contacts stay
+/// active. With `tilt_deg = 0` every block has eight face contacts (the worst case for the
+/// kernel); random tilts of up to `tilt_deg` about each axis turn most of them into edge and
+/// corner contacts, as in a real rubble (0.01° already lifts corners by 0.1 mm, far more than
+/// the µm the buoyancy presses them in). Neighbour-list pairs within a layer are near misses
+/// the kernel must reject.
+pub fn packed_rubble(n: usize, seed: u64, tilt_deg: f64, numerics: Numerics) -> World {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let per_layer_side = ((n as f64 / 8.0).sqrt().ceil() as usize).max(2);
     let layers = n.div_ceil(per_layer_side * per_layer_side);
     let cell = 1.1;
-    let pool = per_layer_side as f64 * cell + 0.4;
+    let pool = (per_layer_side as f64 + 0.5) * cell + 0.4;
     let mut shapes = Vec::new();
     let mut inits = Vec::new();
+    let tilt = tilt_deg.to_radians();
     'outer: for iy in 0..layers {
+        let shift = if iy % 2 == 1 { 0.5 * cell } else { 0.0 };
         for iz in 0..per_layer_side {
             for ix in 0..per_layer_side {
                 if inits.len() == n {
                     break 'outer;
                 }
-                let shape = BlockShape::cuboid([cell + 0.001, 0.2, cell + 0.001], 920.0).unwrap();
-                let tilt = 0.1f64.to_radians();
-                let q = UnitQuaternion::from_euler_angles(
-                    rng.random_range(-tilt..tilt),
-                    rng.random_range(-tilt..tilt),
-                    rng.random_range(-tilt..tilt),
-                );
+                let size = [rng.random_range(1.0..1.09), 0.2, rng.random_range(1.0..1.09)];
+                let mut angle = || if tilt > 0.0 { rng.random_range(-tilt..tilt) } else { 0.0 };
+                let q = UnitQuaternion::from_euler_angles(angle(), angle(), angle());
                 let pos = Vector3::new(
-                    (ix as f64 + 0.5) * cell - pool / 2.0 + 0.2,
-                    -0.0995 - iy as f64 * 0.199,
-                    (iz as f64 + 0.5) * cell - pool / 2.0 + 0.2,
+                    (ix as f64 + 0.5) * cell + shift - pool / 2.0 + 0.2,
+                    -0.1 - iy as f64 * 0.2,
+                    (iz as f64 + 0.5) * cell + shift - pool / 2.0 + 0.2,
                 );
                 inits.push(BlockInit {
                     shape: shapes.len() as u32,
@@ -56,7 +62,7 @@ pub fn packed_rubble(n: usize, seed: u64, numerics: Numerics) -> World {
                     velocity: Vector3::zeros(),
                     angular_velocity: Vector3::zeros(),
                 });
-                shapes.push(shape);
+                shapes.push(BlockShape::cuboid(size, 920.0).unwrap());
             }
         }
     }
@@ -65,10 +71,16 @@ pub fn packed_rubble(n: usize, seed: u64, numerics: Numerics) -> World {
     World::new(shapes, &inits, boundaries, Physics::default(), numerics).expect("bench rubble is valid")
 }
 
-/// Kernel throughput: block-pair evaluations per second for (a) two boxes pressed face to
-/// face with a small random tilt (touching) and (b) two boxes whose bounding spheres are
-/// close but whose boxes do not overlap after transformation (culled early).
-pub fn kernel_throughput(samples: usize) -> (f64, f64) {
+/// Throughput of the block-pair contact evaluation for typical configurations, as
+/// (name, evaluations per second, active element pairs per evaluation).
+///
+/// - `face_on_face`: two 1.1 × 0.2 × 1.1 m boxes stacked, offset by a quarter of a side,
+///   1 mm overlap, tilted by up to 0.05° (the densest contact a rubble has);
+/// - `edge_on_face`: the upper box tilted by 15°, one edge 5 mm into the lower box;
+/// - `corner_on_face`: tilted about two axes, one corner 5 mm in;
+/// - `culled_early`: boxes whose bounding spheres overlap but whose boxes do not, rejected
+///   before any clipping (most neighbour-list pairs of a rubble).
+pub fn kernel_throughput(samples: usize) -> Vec<(&'static str, f64, f64)> {
     let law = ContactLaw {
         penalty: 1e7,
         damping: 6e4,
@@ -78,55 +90,105 @@ pub fn kernel_throughput(samples: usize) -> (f64, f64) {
     let sh = BlockShape::cuboid([1.1, 0.2, 1.1], 920.0).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let mut scratch = PairScratch::default();
-    let mut run = |gap: f64| -> f64 {
-        let views: Vec<(Matrix3<f64>, Vector3<f64>)> = (0..64)
-            .map(|_| {
-                let t = 2f64.to_radians();
+    let a = BodyView {
+        shape: &sh,
+        position: Vector3::zeros(),
+        rotation: Matrix3::identity(),
+        velocity: Vector3::zeros(),
+        omega: Vector3::zeros(),
+    };
+    let small = 0.05f64.to_radians();
+    let tilt15 = 15f64.to_radians();
+    // Lowest point of the upper box above its centroid for a rotation r: min over corners.
+    let lowest = |r: &Matrix3<f64>| {
+        sh.vertices
+            .iter()
+            .map(|p| (r * p.coords).y)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let cases: [(
+        &'static str,
+        Box<dyn Fn(&mut rand_chacha::ChaCha8Rng) -> (Matrix3<f64>, Vector3<f64>)>,
+    ); 4] = [
+        (
+            "face_on_face",
+            Box::new(move |rng| {
                 let q = UnitQuaternion::from_euler_angles(
-                    rng.random_range(-t..t),
-                    rng.random_range(-t..t),
-                    rng.random_range(-t..t),
+                    rng.random_range(-small..small),
+                    rng.random_range(-small..small),
+                    rng.random_range(-small..small),
                 );
-                (
-                    q.to_rotation_matrix().into_inner(),
-                    Vector3::new(rng.random_range(-0.3..0.3), 0.2 + gap, rng.random_range(-0.3..0.3)),
+                (q.to_rotation_matrix().into_inner(), Vector3::new(0.275, 0.199, 0.275))
+            }),
+        ),
+        (
+            "edge_on_face",
+            Box::new(move |rng| {
+                let r = UnitQuaternion::from_euler_angles(
+                    tilt15 + rng.random_range(-small..small),
+                    rng.random_range(-small..small),
+                    0.0,
                 )
-            })
-            .collect();
-        let a = BodyView {
-            shape: &sh,
-            position: Vector3::zeros(),
-            rotation: Matrix3::identity(),
-            velocity: Vector3::zeros(),
-            omega: Vector3::zeros(),
-        };
+                .to_rotation_matrix()
+                .into_inner();
+                (r, Vector3::new(0.1, 0.1 - lowest(&r) - 0.005, 0.0))
+            }),
+        ),
+        (
+            "corner_on_face",
+            Box::new(move |rng| {
+                let r = UnitQuaternion::from_euler_angles(tilt15 + rng.random_range(-small..small), 0.0, tilt15)
+                    .to_rotation_matrix()
+                    .into_inner();
+                (r, Vector3::new(0.0, 0.1 - lowest(&r) - 0.005, 0.0))
+            }),
+        ),
+        (
+            "culled_early",
+            Box::new(|rng| {
+                (
+                    Matrix3::identity(),
+                    Vector3::new(rng.random_range(-0.3..0.3), 0.3, rng.random_range(-0.3..0.3)),
+                )
+            }),
+        ),
+    ];
+    let mut out = Vec::new();
+    for (name, make) in &cases {
+        let poses: Vec<_> = (0..64).map(|_| make(&mut rng)).collect();
         let mut rates = Vec::new();
+        let mut active = 0;
         for _ in 0..7 {
             let t0 = Instant::now();
             let mut acc = 0.0;
+            active = 0;
             for i in 0..samples {
-                let (r, p) = views[i % views.len()];
+                let (r, p) = poses[i % poses.len()];
                 let b = BodyView {
                     rotation: r,
                     position: p,
                     ..a
                 };
-                acc += block_pair(&law, &a, &b, FaceSet::Boundary, &mut scratch).force.y;
+                let w = block_pair(&law, &a, &b, FaceSet::Boundary, &mut scratch);
+                acc += w.force.y;
+                active += w.active_element_pairs as u64;
             }
             std::hint::black_box(acc);
             rates.push(samples as f64 / t0.elapsed().as_secs_f64());
         }
-        median(&mut rates)
-    };
-    (run(-0.004), run(0.2))
+        out.push((*name, median(&mut rates), active as f64 / samples as f64));
+    }
+    out
 }
 
 /// Step timing of a packed rubble.
 #[derive(Clone, Debug)]
 pub struct StepBench {
     pub blocks: usize,
+    pub tilt_deg: f64,
     pub tetrahedra: usize,
     pub candidate_pairs: usize,
+    pub active_block_pairs: usize,
     pub active_element_pairs: u64,
     /// Median wall time of one step (s).
     pub median_step: f64,
@@ -135,10 +197,12 @@ pub struct StepBench {
 }
 
 /// Times `steps` steps (after `warmup`) of a packed rubble of `n` blocks, `repeats` times.
-pub fn step_timing(n: usize, warmup: u64, steps: u64, repeats: usize) -> StepBench {
+/// The active element pairs are counted at the end, after `warmup` steps of settling.
+pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: usize) -> StepBench {
     let mut w = packed_rubble(
         n,
         11,
+        tilt_deg,
         Numerics {
             dt: 1e-4,
             ..Numerics::default()
@@ -168,8 +232,10 @@ pub fn step_timing(n: usize, warmup: u64, steps: u64, repeats: usize) -> StepBen
     let total: f64 = parts.iter().sum();
     StepBench {
         blocks: w.bodies.len(),
+        tilt_deg,
         tetrahedra: w.bodies.shape.iter().map(|&s| w.shapes[s as usize].tets.len()).sum(),
         candidate_pairs: w.stats.candidate_pairs,
+        active_block_pairs: w.stats.active_block_pairs,
         active_element_pairs: w.stats.active_element_pairs,
         median_step: median(&mut per_step),
         fractions: parts.map(|p| p / total),

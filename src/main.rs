@@ -41,7 +41,7 @@ enum Command {
     /// Measure the contact kernel and whole steps of packed rubbles.
     Bench {
         /// Block counts of the packed rubbles to time.
-        #[arg(long, value_delimiter = ',', default_values_t = [1000usize, 2000])]
+        #[arg(long, value_delimiter = ',', default_values_t = [1000usize, 2000], num_args = 0..)]
         blocks: Vec<usize>,
         /// Steps per timing window.
         #[arg(long, default_value_t = 20)]
@@ -49,6 +49,9 @@ enum Command {
         /// Timing windows (the median is reported).
         #[arg(long, default_value_t = 5)]
         repeats: usize,
+        /// Block-pair evaluations per kernel timing window.
+        #[arg(long, default_value_t = 5000)]
+        kernel_samples: usize,
     },
 }
 
@@ -115,20 +118,28 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Bench { blocks, steps, repeats } => {
+        Command::Bench {
+            blocks,
+            steps,
+            repeats,
+            kernel_samples,
+        } => {
             println!("keelsim bench on {} threads", rayon::current_num_threads());
-            let (touching, culled) = keelsim::bench::kernel_throughput(20_000);
-            println!(
-                "block-pair contact evaluations: touching {:.0} /s, culled early {:.0} /s (median of 7)",
-                touching, culled
-            );
-            for n in blocks {
-                let b = keelsim::bench::step_timing(n, 10, steps, repeats);
+            for (name, rate, active) in keelsim::bench::kernel_throughput(kernel_samples) {
                 println!(
-                    "packed rubble: {} blocks, {} tetrahedra, {} candidate pairs, {} active element pairs: median step {:.2} ms; integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
+                    "block-pair kernel {name}: {rate:.0} evaluations/s ({:.2} µs each, {active:.1} active element pairs), median of 7",
+                    1e6 / rate
+                );
+            }
+            for (n, tilt) in blocks.iter().flat_map(|&n| [(n, 0.0), (n, 0.01)]) {
+                let b = keelsim::bench::step_timing(n, tilt, 50, steps, repeats);
+                println!(
+                    "packed rubble (tilts ≤ {}°): {} blocks, {} tetrahedra, {} candidate pairs, {} touching block pairs, {} active element pairs: median step {:.2} ms; integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
+                    b.tilt_deg,
                     b.blocks,
                     b.tetrahedra,
                     b.candidate_pairs,
+                    b.active_block_pairs,
                     b.active_element_pairs,
                     b.median_step * 1e3,
                     100.0 * b.fractions[0],

@@ -79,6 +79,8 @@ pub struct StageTimings {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepStats {
     pub candidate_pairs: usize,
+    /// Block pairs with at least one active element pair.
+    pub active_block_pairs: usize,
     pub tested_element_pairs: u64,
     pub active_element_pairs: u64,
     pub active_boundary_elements: u64,
@@ -354,6 +356,7 @@ impl World {
                 continue;
             }
             stats.active_element_pairs += w.active_element_pairs as u64;
+            stats.active_block_pairs += 1;
             b.contact_force[i as usize] += w.force;
             b.contact_force[j as usize] -= w.force;
             b.contact_torque[i as usize] += w.torque_a;

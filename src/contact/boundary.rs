@@ -13,14 +13,22 @@ use nalgebra::{Point3, Vector3};
 /// Most planes a boundary solid may have (indenter: sides + bottom).
 pub const MAX_PLANES: usize = 1024;
 
-fn integrate_positions(poly: &Polygon<3>, field: impl Fn(&Point3<f64>) -> f64) -> PolygonIntegrals {
+fn integrate_positions(
+    poly: &Polygon<3>,
+    normal: &Vector3<f64>,
+    field: impl Fn(&Point3<f64>) -> f64,
+) -> PolygonIntegrals {
     let mut xs = [Point3::origin(); MAX_VERTS];
     let mut phis = [0.0; MAX_VERTS];
     for i in 0..poly.len {
         xs[i] = Point3::from(poly.verts[i]);
         phis[i] = field(&xs[i]);
     }
-    integrate_linear(&xs[..poly.len], &phis[..poly.len])
+    integrate_linear(&xs[..poly.len], &phis[..poly.len], normal)
+}
+
+fn triangle_normal(tri: &[Point3<f64>; 3]) -> Vector3<f64> {
+    (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).normalize()
 }
 
 #[inline]
@@ -58,6 +66,7 @@ pub fn triangle_in_solid(
     }
     let base = Polygon::<3>::triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
     let scale = 4.0 / potential_depth;
+    let normal = triangle_normal(tri);
     for f in 0..g_count {
         if dmin[f] > u {
             continue;
@@ -76,7 +85,7 @@ pub fn triangle_in_solid(
             region = region.clip(|v| plane_value(pg, v) - plane_value(pf, v));
         }
         if !region.is_empty() {
-            out += integrate_positions(&region, |x| scale * pf.depth(x));
+            out += integrate_positions(&region, &normal, |x| scale * pf.depth(x));
         }
     }
     out
@@ -120,7 +129,8 @@ fn triangle_in_halfspace_clipped(
         return PolygonIntegrals::default();
     }
     let scale = 4.0 / potential_depth;
-    integrate_positions(&poly, |x| scale * plane.depth(x))
+    let normal = triangle_normal(tri);
+    integrate_positions(&poly, &normal, |x| scale * plane.depth(x))
 }
 
 /// Potential integrals of one world-frame block triangle against a boundary at time t.

@@ -2,7 +2,7 @@
 //! SPEC §2.3 evaluated, and the contact law applied per element pair (SPEC §2.4).
 
 use super::law::{damping_and_friction, ContactLaw};
-use super::potential::{polygon_in_tetra, PositionPolygon, RoleSum};
+use super::potential::{polygon_in_tetra, PositionPolygon, RoleSum, TetraScratch};
 use crate::geometry::tetra::FACE_VERTICES;
 use crate::geometry::BlockShape;
 use nalgebra::{Matrix3, Point3, Vector3};
@@ -61,6 +61,7 @@ pub struct PairScratch {
     role1: Vec<RoleSum>,
     role2: Vec<RoleSum>,
     touched: Vec<u32>,
+    polygons: TetraScratch,
 }
 
 #[inline]
@@ -122,6 +123,7 @@ fn role_integrals(
     touched: &mut Vec<u32>,
     slot: impl Fn(usize, usize) -> usize,
     other: &[RoleSum],
+    polygons: &mut TetraScratch,
 ) -> u32 {
     let mut tested = 0;
     for_each_face(contactor, faces, verts, rot, |e, tri, n| {
@@ -130,15 +132,16 @@ fn role_integrals(
             return;
         }
         // The part of the face inside the target block (its face planes), then its box.
-        let mut poly = PositionPolygon::triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
-        let mut tmp = PositionPolygon::empty();
+        let mut buf_a = PositionPolygon::triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
+        let mut buf_b = PositionPolygon::empty();
+        let (mut poly, mut tmp) = (&mut buf_a, &mut buf_b);
         for (pn, po) in &target.face_planes {
             let d = tri.map(|x| po - pn.dot(&x.coords));
             if d.iter().all(|&v| v <= 0.0) {
                 return;
             }
             if d.iter().any(|&v| v < 0.0) {
-                poly.clip_into(&mut tmp, |v| po - (pn.x * v[0] + pn.y * v[1] + pn.z * v[2]));
+                poly.clip_into(tmp, |v| po - (pn.x * v[0] + pn.y * v[1] + pn.z * v[2]));
                 std::mem::swap(&mut poly, &mut tmp);
                 if poly.is_empty() {
                     return;
@@ -151,7 +154,7 @@ fn role_integrals(
                 continue;
             }
             tested += 1;
-            let ig = polygon_in_tetra(&poly, tet);
+            let ig = polygon_in_tetra(poly, n, tet, polygons);
             if ig.area == 0.0 {
                 continue;
             }
@@ -207,6 +210,7 @@ pub fn block_pair(
         role1,
         role2,
         touched,
+        polygons,
     } = scratch;
     if role1.len() < na * nb {
         role1.resize(na * nb, RoleSum::default());
@@ -225,6 +229,7 @@ pub fn block_pair(
         touched,
         |ea, eb| ea * nb + eb,
         role2,
+        polygons,
     );
     out.tested_element_pairs += role_integrals(
         sb,
@@ -236,6 +241,7 @@ pub fn block_pair(
         touched,
         |eb, ea| ea * nb + eb,
         role1,
+        polygons,
     );
     let s = law.penalty;
     for &sl in touched.iter() {

@@ -12,10 +12,28 @@ pub type PositionPolygon = Polygon<3, 16>;
 /// ∫ φ_T dΓ, ∫ φ_T x dΓ and the area over the part of triangle `tri` inside element `target`
 /// (all in the target's frame).
 pub fn triangle_in_tetra(tri: &[Point3<f64>; 3], target: &Tetra) -> PolygonIntegrals {
-    polygon_in_tetra(
-        &PositionPolygon::triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into()),
-        target,
-    )
+    let normal = (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).normalize();
+    let poly = PositionPolygon::triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
+    polygon_in_tetra(&poly, &normal, target, &mut TetraScratch::default())
+}
+
+/// Polygons reused by [`polygon_in_tetra`] (one set per thread), so that no polygon is
+/// zeroed per call.
+#[derive(Clone, Copy)]
+pub struct TetraScratch {
+    lam: LambdaPolygon,
+    tmp: LambdaPolygon,
+    levels: [LambdaPolygon; 3],
+}
+
+impl Default for TetraScratch {
+    fn default() -> Self {
+        TetraScratch {
+            lam: LambdaPolygon::empty(),
+            tmp: LambdaPolygon::empty(),
+            levels: [LambdaPolygon::empty(); 3],
+        }
+    }
 }
 
 /// As [`triangle_in_tetra`] for a convex planar polygon.
@@ -26,14 +44,21 @@ pub fn triangle_in_tetra(tri: &[Point3<f64>; 3], target: &Tetra) -> PolygonInteg
 /// three levels deep; a split is skipped when every vertex lies on one side, which is the
 /// common case for a thin overlap near one face. All cuts are by linear functions of λ, so
 /// they are exact; positions are recovered as x = Σ λ_m v_m.
-pub fn polygon_in_tetra(poly: &PositionPolygon, target: &Tetra) -> PolygonIntegrals {
-    let mut lam = LambdaPolygon::empty();
+/// `normal` is the polygon's unit normal (target frame).
+pub fn polygon_in_tetra(
+    poly: &PositionPolygon,
+    normal: &Vector3<f64>,
+    target: &Tetra,
+    scratch: &mut TetraScratch,
+) -> PolygonIntegrals {
+    let TetraScratch { lam, tmp, levels } = scratch;
+    // Ping-pong between the two buffers by swapping the references, not the polygons.
+    let (mut lam, mut tmp) = (lam, tmp);
     lam.len = poly.len;
     for i in 0..poly.len {
         let v = &poly.verts[i];
         lam.verts[i] = target.lambdas(&Point3::new(v[0], v[1], v[2]));
     }
-    let mut tmp = LambdaPolygon::empty();
     for m in 0..4 {
         let (mut any_neg, mut all_nonpos) = (false, true);
         for v in &lam.verts[..lam.len] {
@@ -44,7 +69,7 @@ pub fn polygon_in_tetra(poly: &PositionPolygon, target: &Tetra) -> PolygonIntegr
             return PolygonIntegrals::default(); // wholly outside face m
         }
         if any_neg {
-            lam.clip_into(&mut tmp, |v| v[m]);
+            lam.clip_into(tmp, |v| v[m]);
             std::mem::swap(&mut lam, &mut tmp);
             if lam.is_empty() {
                 return PolygonIntegrals::default();
@@ -52,17 +77,57 @@ pub fn polygon_in_tetra(poly: &PositionPolygon, target: &Tetra) -> PolygonIntegr
         }
     }
     let mut out = PolygonIntegrals::default();
-    tournament(&lam, 0, 1, target, &mut out);
+    // Fast path: when every vertex has the same smallest λ_k, the whole (convex) polygon
+    // lies in sub-tetrahedron k, whose region {λ_k ≤ λ_m ∀m} is convex.
+    let argmin = |v: &[f64; 4]| {
+        let mut k = 0;
+        for m in 1..4 {
+            if v[m] < v[k] {
+                k = m;
+            }
+        }
+        k
+    };
+    let k0 = argmin(&lam.verts[0]);
+    if lam.verts[1..lam.len].iter().all(|v| argmin(v) == k0) {
+        return integrate_lambda_polygon(lam, target, k0, normal);
+    }
+    // Start the tournament from the smallest λ at the polygon's vertex centroid (a point of
+    // the polygon, so its sub-tetrahedron is really present): the other candidates then
+    // only split off the slivers where they are smaller.
+    let mut mean = [0.0; 4];
+    for v in &lam.verts[..lam.len] {
+        for m in 0..4 {
+            mean[m] += v[m];
+        }
+    }
+    let c = argmin(&mean);
+    let mut order = [c, 0, 0, 0];
+    let mut i = 1;
+    for m in (0..4).filter(|&m| m != c) {
+        order[i] = m;
+        i += 1;
+    }
+    tournament(lam, c, &order[1..], target, normal, levels, &mut out);
     out
 }
 
-/// Splits `poly` (inside T) by which of λ_c (the smallest so far) and λ_n is smaller, and
-/// recurses to the next candidate; at the end integrates φ = 4 λ_c.
-fn tournament(poly: &LambdaPolygon, c: usize, n: usize, target: &Tetra, out: &mut PolygonIntegrals) {
-    if n == 4 {
-        *out += integrate_lambda_polygon(poly, target, c);
+/// Splits `poly` (inside T) by which of λ_c (the smallest so far) and λ_n (n = the first of
+/// the remaining candidates `rest`) is smaller, and recurses on the other candidates; at the
+/// end integrates φ = 4 λ_c.
+fn tournament(
+    poly: &LambdaPolygon,
+    c: usize,
+    rest: &[usize],
+    target: &Tetra,
+    normal: &Vector3<f64>,
+    levels: &mut [LambdaPolygon],
+    out: &mut PolygonIntegrals,
+) {
+    let Some((&n, rest)) = rest.split_first() else {
+        *out += integrate_lambda_polygon(poly, target, c, normal);
         return;
-    }
+    };
     let (mut any_neg, mut any_pos) = (false, false);
     for v in &poly.verts[..poly.len] {
         let d = v[n] - v[c];
@@ -70,17 +135,18 @@ fn tournament(poly: &LambdaPolygon, c: usize, n: usize, target: &Tetra, out: &mu
         any_pos |= d > 0.0;
     }
     match (any_pos, any_neg) {
-        (_, false) => tournament(poly, c, n + 1, target, out),
-        (false, true) => tournament(poly, n, n + 1, target, out),
+        (_, false) => tournament(poly, c, rest, target, normal, levels, out),
+        (false, true) => tournament(poly, n, rest, target, normal, levels, out),
         (true, true) => {
-            let mut part = LambdaPolygon::empty();
-            poly.clip_into(&mut part, |v| v[n] - v[c]);
+            // This level's buffer holds one half at a time; deeper levels use the rest.
+            let (part, deeper) = levels.split_first_mut().expect("three tournament levels");
+            poly.clip_into(part, |v| v[n] - v[c]);
             if !part.is_empty() {
-                tournament(&part, c, n + 1, target, out);
+                tournament(part, c, rest, target, normal, deeper, out);
             }
-            poly.clip_into(&mut part, |v| v[c] - v[n]);
+            poly.clip_into(part, |v| v[c] - v[n]);
             if !part.is_empty() {
-                tournament(&part, n, n + 1, target, out);
+                tournament(part, n, rest, target, normal, deeper, out);
             }
         }
     }
@@ -93,7 +159,12 @@ type LambdaPolygon = Polygon<4, 16>;
 /// Integrals of φ = 4 λ_k over a polygon given in the target's barycentric coordinates;
 /// positions are x = Σ λ_m v_m.
 #[inline]
-fn integrate_lambda_polygon(region: &LambdaPolygon, target: &Tetra, k: usize) -> PolygonIntegrals {
+fn integrate_lambda_polygon(
+    region: &LambdaPolygon,
+    target: &Tetra,
+    k: usize,
+    normal: &Vector3<f64>,
+) -> PolygonIntegrals {
     let mut xs = [Point3::origin(); 16];
     let mut phis = [0.0; 16];
     for i in 0..region.len {
@@ -105,7 +176,7 @@ fn integrate_lambda_polygon(region: &LambdaPolygon, target: &Tetra, k: usize) ->
         xs[i] = Point3::from(x);
         phis[i] = 4.0 * lam[k];
     }
-    integrate_linear(&xs[..region.len], &phis[..region.len])
+    integrate_linear(&xs[..region.len], &phis[..region.len], normal)
 }
 
 /// Sum over a contactor's face triangles clipped against one target element, in the target's

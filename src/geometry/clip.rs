@@ -56,31 +56,31 @@ impl<const N: usize, const CAP: usize> Polygon<N, CAP> {
         out
     }
 
-    /// As [`Self::clip`], writing into `out` (no copy of the polygon is made).
+    /// As [`Self::clip`], writing into `out` (no copy of the polygon is made). Each edge
+    /// (previous → current vertex) is visited once and `f` is evaluated once per vertex.
     #[inline]
     pub fn clip_into(&self, out: &mut Self, f: impl Fn(&[f64; N]) -> f64) {
         out.len = 0;
         if self.len == 0 {
             return;
         }
-        let mut vals = [0.0; CAP];
-        for i in 0..self.len {
-            vals[i] = f(&self.verts[i]);
-        }
-        for i in 0..self.len {
-            let j = if i + 1 == self.len { 0 } else { i + 1 };
-            let (vi, vj) = (vals[i], vals[j]);
-            if vi >= 0.0 {
-                out.push(self.verts[i]);
-            }
-            if (vi >= 0.0) != (vj >= 0.0) {
-                let t = vi / (vi - vj);
+        let mut prev = &self.verts[self.len - 1];
+        let mut fp = f(prev);
+        for cur in &self.verts[..self.len] {
+            let fc = f(cur);
+            if (fp >= 0.0) != (fc >= 0.0) {
+                let t = fp / (fp - fc);
                 let mut p = [0.0; N];
                 for k in 0..N {
-                    p[k] = self.verts[i][k] + t * (self.verts[j][k] - self.verts[i][k]);
+                    p[k] = prev[k] + t * (cur[k] - prev[k]);
                 }
                 out.push(p);
             }
+            if fc >= 0.0 {
+                out.push(*cur);
+            }
+            prev = cur;
+            fp = fc;
         }
     }
 
@@ -112,10 +112,12 @@ impl std::ops::AddAssign for PolygonIntegrals {
 }
 
 /// Exact integrals of a field that is linear on the polygon, given its vertex positions
-/// `x_i` and values `φ_i`. Fan triangulation from vertex 0; on each triangle of area a:
+/// `x_i`, values `φ_i` and the unit normal of its plane (the vertices run counter-clockwise
+/// about it or clockwise; the area is taken as a magnitude). Fan triangulation from vertex 0;
+/// on each triangle of area a = |n · (x_1 − x_0) × (x_2 − x_0)| / 2:
 ///   ∫ φ = a (φ_0 + φ_1 + φ_2) / 3,
 ///   ∫ φ x = a/12 · [Σ φ_j x_j + (Σ φ_j)(Σ x_j)]   (exact for a product of two linear fields).
-pub fn integrate_linear(xs: &[Point3<f64>], phis: &[f64]) -> PolygonIntegrals {
+pub fn integrate_linear(xs: &[Point3<f64>], phis: &[f64], normal: &Vector3<f64>) -> PolygonIntegrals {
     let mut out = PolygonIntegrals::default();
     if xs.len() < 3 {
         return out;
@@ -124,11 +126,17 @@ pub fn integrate_linear(xs: &[Point3<f64>], phis: &[f64]) -> PolygonIntegrals {
     for i in 1..xs.len() - 1 {
         let (x1, x2) = (xs[i].coords, xs[i + 1].coords);
         let (f1, f2) = (phis[i], phis[i + 1]);
-        let a = 0.5 * (x1 - x0).cross(&(x2 - x0)).norm();
+        let a = 0.5 * (x1 - x0).cross(&(x2 - x0)).dot(normal);
         let fsum = f0 + f1 + f2;
         out.area += a;
         out.phi += a * fsum / 3.0;
         out.phi_x += (x0 * f0 + x1 * f1 + x2 * f2 + (x0 + x1 + x2) * fsum) * (a / 12.0);
+    }
+    // A convex polygon's fan triangles all share one orientation: fix the sign once.
+    if out.area < 0.0 {
+        out.area = -out.area;
+        out.phi = -out.phi;
+        out.phi_x = -out.phi_x;
     }
     out
 }
@@ -144,7 +152,7 @@ mod tests {
         let xs: Vec<Point3<f64>> = (0..half.len).map(|i| Point3::from(half.verts[i])).collect();
         let ones = vec![1.0; xs.len()];
         // Area of {x ≤ 0.5} in the unit right triangle: 1/2 − (1/2)(1/2)²... = 0.375.
-        let ig = integrate_linear(&xs, &ones);
+        let ig = integrate_linear(&xs, &ones, &Vector3::z());
         assert!((ig.area - 0.375).abs() < 1e-15);
     }
 
@@ -156,7 +164,7 @@ mod tests {
             Point3::new(1.0, 0.0, 0.0),
             Point3::new(0.0, 1.0, 0.0),
         ];
-        let ig = integrate_linear(&xs, &[0.0, 1.0, 0.0]);
+        let ig = integrate_linear(&xs, &[0.0, 1.0, 0.0], &-Vector3::z());
         assert!((ig.phi - 1.0 / 6.0).abs() < 1e-15);
         assert!((ig.phi_x.x - 1.0 / 12.0).abs() < 1e-15);
         assert!((ig.phi_x.y - 1.0 / 24.0).abs() < 1e-15);
