@@ -71,41 +71,33 @@ pub fn packed_rubble(n: usize, seed: u64, tilt_deg: f64, numerics: Numerics) -> 
     World::new(shapes, &inits, boundaries, Physics::default(), numerics).expect("bench rubble is valid")
 }
 
-/// Throughput of the block-pair contact evaluation for typical configurations, as
-/// (name, evaluations per second, active element pairs per evaluation).
+/// The kernel benchmark configurations: a lower 1.1 × 0.2 × 1.1 m box at the origin (no
+/// rotation) and 64 poses (rotation, centroid) of an equal upper box per case:
 ///
-/// - `face_on_face`: two 1.1 × 0.2 × 1.1 m boxes stacked, offset by a quarter of a side,
-///   1 mm overlap, tilted by up to 0.05° (the densest contact a rubble has);
+/// - `face_on_face`: stacked, offset by a quarter of a side, 1 mm overlap, tilted by up to
+///   0.05° (the densest contact a rubble has);
 /// - `edge_on_face`: the upper box tilted by 15°, one edge 5 mm into the lower box;
 /// - `corner_on_face`: tilted about two axes, one corner 5 mm in;
 /// - `culled_early`: boxes whose bounding spheres overlap but whose boxes do not, rejected
 ///   before any clipping (most neighbour-list pairs of a rubble).
-pub fn kernel_throughput(samples: usize) -> Vec<(&'static str, f64, f64)> {
-    let law = ContactLaw {
-        penalty: 1e7,
-        damping: 6e4,
-        friction: 0.3,
-        slip_epsilon: 1e-3,
-    };
+pub fn kernel_cases() -> (BlockShape, Vec<(&'static str, Vec<(Matrix3<f64>, Vector3<f64>)>)>) {
     let sh = BlockShape::cuboid([1.1, 0.2, 1.1], 920.0).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let mut scratch = PairScratch::default();
-    let a = BodyView {
-        shape: &sh,
-        position: Vector3::zeros(),
-        rotation: Matrix3::identity(),
-        velocity: Vector3::zeros(),
-        omega: Vector3::zeros(),
-    };
     let small = 0.05f64.to_radians();
     let tilt15 = 15f64.to_radians();
-    // Lowest point of the upper box above its centroid for a rotation r: min over corners.
-    let lowest = |r: &Matrix3<f64>| {
-        sh.vertices
-            .iter()
-            .map(|p| (r * p.coords).y)
-            .fold(f64::INFINITY, f64::min)
-    };
+    // Lowest point of the upper box relative to its centroid for a rotation r.
+    fn lowest(r: &Matrix3<f64>) -> f64 {
+        let mut y = f64::INFINITY;
+        for i in 0..8 {
+            let c = Vector3::new(
+                if i & 1 != 0 { 0.55 } else { -0.55 },
+                if i & 2 != 0 { 0.1 } else { -0.1 },
+                if i & 4 != 0 { 0.55 } else { -0.55 },
+            );
+            y = y.min((r * c).y);
+        }
+        y
+    }
     let cases: [(
         &'static str,
         Box<dyn Fn(&mut rand_chacha::ChaCha8Rng) -> (Matrix3<f64>, Vector3<f64>)>,
@@ -153,9 +145,33 @@ pub fn kernel_throughput(samples: usize) -> Vec<(&'static str, f64, f64)> {
             }),
         ),
     ];
+    let out = cases
+        .iter()
+        .map(|(name, make)| (*name, (0..64).map(|_| make(&mut rng)).collect()))
+        .collect();
+    (sh, out)
+}
+
+/// Throughput of the block-pair contact evaluation on [`kernel_cases`], as
+/// (name, evaluations per second, active element pairs per evaluation), median of 7 windows.
+pub fn kernel_throughput(samples: usize) -> Vec<(&'static str, f64, f64)> {
+    let law = ContactLaw {
+        penalty: 1e7,
+        damping: 6e4,
+        friction: 0.3,
+        slip_epsilon: 1e-3,
+    };
+    let (sh, cases) = kernel_cases();
+    let mut scratch = PairScratch::default();
+    let a = BodyView {
+        shape: &sh,
+        position: Vector3::zeros(),
+        rotation: Matrix3::identity(),
+        velocity: Vector3::zeros(),
+        omega: Vector3::zeros(),
+    };
     let mut out = Vec::new();
-    for (name, make) in &cases {
-        let poses: Vec<_> = (0..64).map(|_| make(&mut rng)).collect();
+    for (name, poses) in &cases {
         let mut rates = Vec::new();
         let mut active = 0;
         for _ in 0..7 {
