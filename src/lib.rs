@@ -13,13 +13,19 @@
 //! - [`bench`]: the `keelsim bench` measurements.
 
 pub mod adapter;
+pub mod analysis;
 pub mod bench;
 pub mod broad_phase;
+pub mod checkpoint;
 pub mod contact;
 pub mod dynamics;
+pub mod experiment;
 pub mod geometry;
 pub mod output;
+pub mod punch;
+pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod scene;
+pub mod svg;
 pub mod world;

@@ -1,9 +1,13 @@
 //! The `keelsim` command line: parses arguments, calls the library, reports errors.
 
 use clap::{Parser, Subcommand};
+use keelsim::experiment::{self, ExperimentRecord, Plan};
+use keelsim::punch::Control;
 use keelsim::scenario::{Scenario, DEFAULT_SCENARIO_NAME};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::Ordering;
+use std::time::Duration;
 
 #[derive(Parser)]
 #[command(
@@ -35,6 +39,36 @@ enum Command {
         #[arg(long)]
         duration: Option<f64>,
         /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Generate a rubble from a scenario with [rubble] and save it as DIR/rubble.json.
+    Generate {
+        file: PathBuf,
+        #[arg(long, short, default_value = "out")]
+        out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Punch a saved rubble with the scenario's indenter and [punch] settings.
+    Punch {
+        file: PathBuf,
+        /// The saved rubble (rubble.json written by `keelsim generate`).
+        #[arg(long)]
+        rubble: PathBuf,
+        /// Block friction for this punch (overrides the scenario).
+        #[arg(long)]
+        friction: Option<f64>,
+        #[arg(long, short, default_value = "out")]
+        out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// (Re)write the report of a finished punch run folder: summary.json, CSVs, SVGs.
+    Analyse { dir: PathBuf },
+    /// Continue an interrupted run from DIR/checkpoint.json.
+    Resume {
+        dir: PathBuf,
         #[arg(long)]
         quiet: bool,
     },
@@ -70,8 +104,95 @@ fn main() -> ExitCode {
     }
 }
 
+/// Checkpoint interval and the Ctrl-C flag for the long phases.
+fn control(quiet: bool) -> Control {
+    let ctl = Control {
+        progress: !quiet,
+        checkpoint_every: Duration::from_secs(120),
+        ..Control::default()
+    };
+    let flag = ctl.interrupt.clone();
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\nkeelsim: interrupt received: saving a checkpoint (press Ctrl-C again to quit at once)");
+    });
+    ctl
+}
+
+fn report(record: &ExperimentRecord, dir: &std::path::Path) {
+    if record.punch.is_some() {
+        match keelsim::report::analyse(dir) {
+            Ok(s) => eprintln!(
+                "keelsim: {} blocks ({} tetrahedra): F_MAX = {} kN, h = {:.3} m, h_δ0 = {:.3} m, porosity = {:.3}, τ_δ0 = {} kPa",
+                s.blocks,
+                s.tetrahedra,
+                s.f_max_n.map_or("–".into(), |f| format!("{:.2}", f / 1e3)),
+                s.h_m,
+                s.h_delta0_m,
+                s.porosity,
+                s.tau_delta0_pa.map_or("–".into(), |t| format!("{:.3}", t / 1e3))
+            ),
+            Err(e) => eprintln!("keelsim: the analysis of {} failed: {e}", dir.display()),
+        }
+    }
+    if let Some(g) = &record.generation {
+        eprintln!(
+            "keelsim: generation: {:.2} s simulated in {} steps, {:.1} s wall, settled: {} (rms speed {:.4} m/s)",
+            g.simulated_time, g.steps, g.wall_time_s, g.settled, g.final_rms_speed
+        );
+    }
+    if let Some(p) = &record.punch {
+        eprintln!(
+            "keelsim: punch (μ = {}): {} steps, {:.1} s wall",
+            p.friction, p.steps, p.wall_time_s
+        );
+    }
+    eprintln!("keelsim: results in {}", dir.display());
+}
+
+fn read_text(f: &std::path::Path) -> anyhow::Result<String> {
+    std::fs::read_to_string(f).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", f.display()))
+}
+
 fn run(cmd: Command) -> anyhow::Result<()> {
     match cmd {
+        Command::Generate { file, out, quiet } => {
+            let text = read_text(&file)?;
+            let rec = experiment::start(
+                &text,
+                &file.display().to_string(),
+                Plan::Generate,
+                &out,
+                &control(quiet),
+            )?;
+            report(&rec, &out);
+            Ok(())
+        }
+        Command::Punch {
+            file,
+            rubble,
+            friction,
+            out,
+            quiet,
+        } => {
+            let text = read_text(&file)?;
+            let plan = Plan::Punch { rubble, friction };
+            let rec = experiment::start(&text, &file.display().to_string(), plan, &out, &control(quiet))?;
+            report(&rec, &out);
+            Ok(())
+        }
+        Command::Analyse { dir } => {
+            let s = keelsim::report::analyse(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+            Ok(())
+        }
+        Command::Resume { dir, quiet } => {
+            let rec = experiment::resume(&dir, &control(quiet))?;
+            report(&rec, &dir);
+            Ok(())
+        }
         Command::Run {
             file,
             out,
@@ -79,10 +200,27 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             duration,
             quiet,
         } => {
-            let (mut scenario, name) = match &file {
-                Some(f) => (Scenario::load(f)?, f.display().to_string()),
-                None => (Scenario::default_scenario(), DEFAULT_SCENARIO_NAME.to_string()),
+            let (text, name) = match &file {
+                Some(f) => (read_text(f)?, f.display().to_string()),
+                None => (
+                    keelsim::scenario::DEFAULT_SCENARIO.to_string(),
+                    DEFAULT_SCENARIO_NAME.to_string(),
+                ),
             };
+            let mut scenario = Scenario::parse(&text, &name)?;
+            if scenario.rubble.is_some() {
+                if steps.is_some() || duration.is_some() {
+                    anyhow::bail!("{name}: --steps and --duration apply to plain runs; a [rubble] run ends when the rubble has settled and the punch has reached punch.delta_max_m");
+                }
+                let plan = if scenario.punch.is_some() {
+                    Plan::Full
+                } else {
+                    Plan::Generate
+                };
+                let rec = experiment::start(&text, &name, plan, &out, &control(quiet))?;
+                report(&rec, &out);
+                return Ok(());
+            }
             if steps.is_some() || duration.is_some() {
                 scenario.run.steps = steps;
                 scenario.run.duration_s = duration;

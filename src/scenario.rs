@@ -6,6 +6,8 @@
 
 use crate::dynamics::{Numerics, Physics};
 use crate::geometry::BlockShape;
+use crate::punch::{GenerationSettings, PunchSettings};
+use crate::scene::rubble::{layout, RubbleSpec};
 use crate::scene::{Boundary, IndenterMotion};
 use crate::world::{BlockInit, SetupError, World};
 use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
@@ -52,6 +54,74 @@ pub struct Scenario {
     pub blocks: Vec<BlockSpec>,
     #[serde(default)]
     pub block_lattice: Vec<LatticeSpec>,
+    /// Generate a rubble (SPEC §3) instead of, or in addition to, explicit blocks.
+    #[serde(default)]
+    pub rubble: Option<RubbleSection>,
+    /// Punch the rubble with the indenter after generation.
+    #[serde(default)]
+    pub punch: Option<PunchSection>,
+}
+
+/// `[rubble]`: how the keel is generated.
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RubbleSection {
+    /// Seed of sizes, yaws and release velocities. Default 1.
+    pub seed: Option<u64>,
+    /// Number of blocks. Give this or `target_keel_depth_m`.
+    pub blocks: Option<usize>,
+    /// Keel depth to aim for (m): N = (1 − η) h a² / V̄ with η = `assumed_porosity`.
+    pub target_keel_depth_m: Option<f64>,
+    /// Porosity assumed to turn a target depth into a block count. Default 0.35.
+    pub assumed_porosity: Option<f64>,
+    /// Mean block side (m). Default 1.1.
+    pub side_mean_m: Option<f64>,
+    /// Half-width of the uniform side distribution (m). Default 0.4.
+    pub side_half_range_m: Option<f64>,
+    /// Block thickness (m). Default 0.2.
+    pub thickness_m: Option<f64>,
+    /// Fraction of elongated blocks (width halved). Default 0.
+    pub elongated_fraction: Option<f64>,
+    /// Fraction of small blocks (sides 0.3 … 0.7 m). Default 0.
+    pub small_fraction: Option<f64>,
+    /// All blocks thickness × side_mean × side_mean. Default false.
+    pub uniform: Option<bool>,
+    /// Largest random release speed per component (m/s). Default 0.2.
+    pub release_speed_m_s: Option<f64>,
+    /// Largest random release spin per component (rad/s). Default 0.5.
+    pub release_spin_rad_s: Option<f64>,
+    /// Smallest gap between blocks at release (m). Default 0.05.
+    pub release_gap_m: Option<f64>,
+    /// Volume fraction of ice in the release volume (–). Default 0.15.
+    pub release_fraction: Option<f64>,
+    /// Water drag coefficient C_d while the rubble forms (–). Default 1.0; 0 turns drag off.
+    pub drag_coefficient: Option<f64>,
+    /// Generation ends when the blocks' root-mean-square speed √(2 E_k / M) falls below this
+    /// (m/s), after `min_duration_s`. Default 0.005.
+    pub settle_speed_m_s: Option<f64>,
+    /// Shortest generation (s). Default 2.
+    pub min_duration_s: Option<f64>,
+    /// Longest generation (s): the run stops there with a warning if still moving. Default 60.
+    pub max_duration_s: Option<f64>,
+}
+
+/// `[punch]`: the punch after generation.
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PunchSection {
+    /// Block friction during the punch (overrides numerics.friction).
+    pub friction: Option<f64>,
+    /// Indenter displacement to reach (m). Default 0.7.
+    pub delta_max_m: Option<f64>,
+    /// δ interval of the force record (m); each row is the mean over its interval. Default 0.001.
+    pub record_interval_m: Option<f64>,
+    /// δ interval of VTK snapshots (m). Default 0.1.
+    pub snapshot_interval_m: Option<f64>,
+    /// δ at which displacement fields and keel-bottom profiles are written (m).
+    /// Default [0.1, 0.3, 0.5, 0.7].
+    pub field_deltas_m: Option<Vec<f64>>,
+    /// Failure angles α (degrees) for the buoyancy of a rubble cone F_α. Default [0, 15, 30].
+    pub cone_angles_deg: Option<Vec<f64>>,
 }
 
 /// How long to run and what to write.
@@ -386,8 +456,11 @@ impl Scenario {
                     ));
                 }
             }
+            // With a [rubble], the indenter is held at δ0 while the rubble forms; the punch
+            // phase sets its start time.
+            let start = c.non_negative("indenter.start_s", ind.start_s.unwrap_or(0.0))?;
             let motion = IndenterMotion {
-                start_time: c.non_negative("indenter.start_s", ind.start_s.unwrap_or(0.0))?,
+                start_time: if self.rubble.is_some() { f64::MAX } else { start },
                 speed: c.non_negative("indenter.speed_m_s", ind.speed_m_s.unwrap_or(0.0))?,
                 acceleration: c.positive("indenter.acceleration_m_s2", ind.acceleration_m_s2.unwrap_or(0.025))?,
                 max_displacement: c
@@ -571,12 +644,183 @@ impl Scenario {
         })
     }
 
+    /// The rubble to generate and how generation ends, if the scenario has `[rubble]`.
+    pub fn generation(
+        &self,
+        file: &str,
+        physics: &Physics,
+    ) -> Result<Option<(RubbleSpec, GenerationSettings)>, ScenarioError> {
+        let c = Ctx { file };
+        let Some(r) = &self.rubble else { return Ok(None) };
+        let pool = self.pool.as_ref().ok_or_else(|| {
+            c.err(
+                "pool",
+                "missing",
+                "a [rubble] needs a [pool] (side_m) to be generated in",
+            )
+        })?;
+        if self.sheet.is_none() {
+            return Err(c.err("sheet", "missing", "a [rubble] floats up under a [sheet]"));
+        }
+        if !self.blocks.is_empty() || !self.block_lattice.is_empty() {
+            return Err(c.err(
+                "blocks",
+                "given with [rubble]",
+                "a generated rubble cannot be combined with explicit blocks",
+            ));
+        }
+        let fraction = |key: &str, v: Option<f64>| -> Result<f64, ScenarioError> {
+            let v = v.unwrap_or(0.0);
+            if (0.0..=1.0).contains(&v) {
+                Ok(v)
+            } else {
+                Err(c.err(key, v, "must be in [0, 1]"))
+            }
+        };
+        let mut spec = RubbleSpec {
+            seed: r.seed.unwrap_or(1),
+            blocks: 0,
+            side_mean: c.positive("rubble.side_mean_m", r.side_mean_m.unwrap_or(1.1))?,
+            side_half_range: c.non_negative("rubble.side_half_range_m", r.side_half_range_m.unwrap_or(0.4))?,
+            thickness: c.positive("rubble.thickness_m", r.thickness_m.unwrap_or(0.2))?,
+            elongated_fraction: fraction("rubble.elongated_fraction", r.elongated_fraction)?,
+            small_fraction: fraction("rubble.small_fraction", r.small_fraction)?,
+            uniform: r.uniform.unwrap_or(false),
+            release_speed: c.non_negative("rubble.release_speed_m_s", r.release_speed_m_s.unwrap_or(0.2))?,
+            release_spin: c.non_negative("rubble.release_spin_rad_s", r.release_spin_rad_s.unwrap_or(0.5))?,
+            release_gap: c.non_negative("rubble.release_gap_m", r.release_gap_m.unwrap_or(0.05))?,
+            release_fraction: {
+                let f = r.release_fraction.unwrap_or(0.15);
+                if !(f > 0.0 && f <= 0.3) {
+                    return Err(c.err(
+                        "rubble.release_fraction",
+                        f,
+                        "must be in (0, 0.3] (random placement cannot pack denser)",
+                    ));
+                }
+                f
+            },
+            density: physics.ice_density,
+        };
+        if spec.elongated_fraction + spec.small_fraction > 1.0 {
+            return Err(c.err(
+                "rubble.small_fraction",
+                spec.small_fraction,
+                "elongated_fraction + small_fraction must not exceed 1",
+            ));
+        }
+        if spec.side_half_range >= spec.side_mean {
+            return Err(c.err(
+                "rubble.side_half_range_m",
+                spec.side_half_range,
+                &format!(
+                    "must be smaller than side_mean_m = {} (sides must stay > 0)",
+                    spec.side_mean
+                ),
+            ));
+        }
+        let eta = r.assumed_porosity.unwrap_or(0.35);
+        if !(0.0..1.0).contains(&eta) {
+            return Err(c.err("rubble.assumed_porosity", eta, "must be in [0, 1)"));
+        }
+        let delta0 = self.sheet.as_ref().and_then(|s| s.bottom_y_m).unwrap_or(0.0)
+            - self.indenter.as_ref().map_or(0.0, |i| i.bottom_y_m);
+        spec.blocks = match (r.blocks, r.target_keel_depth_m) {
+            (Some(_), Some(_)) => {
+                return Err(c.err(
+                    "rubble.blocks",
+                    "given with target_keel_depth_m",
+                    "give one of blocks and target_keel_depth_m",
+                ))
+            }
+            (Some(n), None) if n > 0 => n,
+            (Some(n), None) => return Err(c.err("rubble.blocks", n, "must be ≥ 1")),
+            (None, Some(h)) => {
+                let h = c.positive("rubble.target_keel_depth_m", h)?;
+                if delta0 >= h {
+                    return Err(c.err(
+                        "indenter.bottom_y_m",
+                        -delta0,
+                        &format!("δ0 = {delta0} m must be smaller than the keel depth {h} m"),
+                    ));
+                }
+                spec.blocks_for_depth(h, pool.side_m, eta)
+            }
+            (None, None) => return Err(c.err("rubble", "no size", "give rubble.blocks or rubble.target_keel_depth_m")),
+        };
+        let g = GenerationSettings {
+            drag_coefficient: c.non_negative("rubble.drag_coefficient", r.drag_coefficient.unwrap_or(1.0))?,
+            settle_speed: c.positive("rubble.settle_speed_m_s", r.settle_speed_m_s.unwrap_or(0.005))?,
+            min_duration: c.non_negative("rubble.min_duration_s", r.min_duration_s.unwrap_or(2.0))?,
+            max_duration: c.positive("rubble.max_duration_s", r.max_duration_s.unwrap_or(60.0))?,
+        };
+        Ok(Some((spec, g)))
+    }
+
+    /// The punch settings, if the scenario has `[punch]`.
+    pub fn punch_settings(&self, file: &str) -> Result<Option<PunchSettings>, ScenarioError> {
+        let c = Ctx { file };
+        let Some(p) = &self.punch else { return Ok(None) };
+        if self.indenter.is_none() {
+            return Err(c.err("punch", "without [indenter]", "a punch needs an [indenter]"));
+        }
+        let friction = match p.friction {
+            Some(m) => Some(c.friction("punch.friction", Some(m), 0.0)?),
+            None => None,
+        };
+        let delta_max = c.positive("punch.delta_max_m", p.delta_max_m.unwrap_or(0.7))?;
+        let field_deltas = p.field_deltas_m.clone().unwrap_or_else(|| vec![0.1, 0.3, 0.5, 0.7]);
+        for (i, d) in field_deltas.iter().enumerate() {
+            if !(d.is_finite() && *d > 0.0 && *d <= delta_max) {
+                return Err(c.err(
+                    &format!("punch.field_deltas_m[{i}]"),
+                    d,
+                    &format!("must be in (0, delta_max_m = {delta_max}]"),
+                ));
+            }
+        }
+        let mut field_deltas = field_deltas;
+        field_deltas.sort_by(f64::total_cmp);
+        let cone_angles_deg = p.cone_angles_deg.clone().unwrap_or_else(|| vec![0.0, 15.0, 30.0]);
+        for (i, a) in cone_angles_deg.iter().enumerate() {
+            if !(a.is_finite() && (0.0..90.0).contains(a)) {
+                return Err(c.err(&format!("punch.cone_angles_deg[{i}]"), a, "must be in [0, 90)"));
+            }
+        }
+        Ok(Some(PunchSettings {
+            friction,
+            delta_max,
+            record_interval: c.positive("punch.record_interval_m", p.record_interval_m.unwrap_or(0.001))?,
+            snapshot_interval: c.non_negative("punch.snapshot_interval_m", p.snapshot_interval_m.unwrap_or(0.1))?,
+            field_deltas,
+            cone_angles_deg,
+        }))
+    }
+
     /// Builds the world and the run settings; `file` names the scenario in errors.
     pub fn build(&self, file: &str) -> Result<(World, RunSettings), LoadError> {
         let physics = self.physics(file)?;
         let numerics = self.numerics(file)?;
         let boundaries = self.boundaries(file, &numerics)?;
-        let (shapes, inits) = self.blocks(file, &physics)?;
+        let (shapes, inits) = match self.generation(file, &physics)? {
+            Some((spec, _)) => {
+                let pool = self.pool.as_ref().map_or(0.0, |p| p.side_m);
+                let top = self
+                    .indenter
+                    .as_ref()
+                    .map_or(self.sheet.as_ref().and_then(|s| s.bottom_y_m).unwrap_or(0.0), |i| {
+                        i.bottom_y_m
+                    });
+                let l = layout(&spec, pool, top).map_err(|e| ScenarioError {
+                    file: file.into(),
+                    key: "rubble".into(),
+                    value: format!("{} blocks", spec.blocks),
+                    allowed: e,
+                })?;
+                (l.shapes, l.blocks)
+            }
+            None => self.blocks(file, &physics)?,
+        };
         let settings = self.run_settings(file, numerics.dt)?;
         let world =
             World::new(shapes, &inits, boundaries, physics, numerics).map_err(|e| LoadError::Setup(file.into(), e))?;

@@ -20,6 +20,7 @@ use crate::dynamics::stability::{critical_time_step, CriticalStep};
 use crate::dynamics::{integrator, Bodies, Numerics, Physics};
 use crate::geometry::BlockShape;
 use crate::scene::buoyancy::buoyancy;
+use crate::scene::drag::WaterDrag;
 use crate::scene::Boundary;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
@@ -109,7 +110,10 @@ pub struct World {
     pub stats: StepStats,
     /// Which faces the contact kernel clips (the solver always uses `Boundary`).
     pub faces: FaceSet,
+    /// Water drag, on while a rubble is generated, off for the punch (SPEC §2.5).
+    pub drag: Option<WaterDrag>,
     buoyancy: Vec<Vector3<f64>>,
+    face_area: Vec<f64>,
     neighbours: NeighbourList,
     vertex_offset: Vec<usize>,
     world_vertices: Vec<Point3<f64>>,
@@ -194,6 +198,8 @@ impl World {
             .iter()
             .map(|&s| shapes[s as usize].bounding_radius)
             .collect();
+        let shape_face_area: Vec<f64> = shapes.iter().map(|s| s.max_face_area()).collect();
+        let bodies_face_area = bodies.shape.iter().map(|&s| shape_face_area[s as usize]).collect();
         let n = bodies.len();
         let nb = boundaries.len();
         let mut w = World {
@@ -211,6 +217,8 @@ impl World {
             timings: StageTimings::default(),
             stats: StepStats::default(),
             faces: FaceSet::Boundary,
+            drag: None,
+            face_area: bodies_face_area,
             buoyancy: buoy,
             neighbours: NeighbourList::new(numerics.neighbour_margin),
             vertex_offset,
@@ -383,6 +391,18 @@ impl World {
             self.total_force[j] = b.contact_force[j] + self.buoyancy[j];
             self.total_torque[j] = b.contact_torque[j];
         }
+        if let Some(drag) = &self.drag {
+            for j in 0..b.len() {
+                let (f, t) = drag.force_and_torque(
+                    self.face_area[j],
+                    self.radius[j],
+                    &b.velocity[j],
+                    &b.angular_velocity(j),
+                );
+                self.total_force[j] += f;
+                self.total_torque[j] += t;
+            }
+        }
         self.stats = stats;
     }
 
@@ -455,8 +475,9 @@ impl World {
         self.neighbours.rebuilds
     }
 
-    /// Re-evaluates the forces of the current state (after the state was edited by hand).
-    pub fn refresh(&mut self) {
+    /// Recomputes the world vertices, boxes and the neighbour list from the current poses
+    /// (after a state was restored), without touching the forces.
+    pub fn refresh_geometry(&mut self) {
         self.update_geometry();
         self.neighbours = NeighbourList::new(self.numerics.neighbour_margin);
         self.neighbours.update(
@@ -465,7 +486,37 @@ impl World {
             &self.radius,
             &self.aabbs,
         );
+    }
+
+    /// Re-evaluates the forces of the current state (after the state was edited by hand).
+    pub fn refresh(&mut self) {
+        self.refresh_geometry();
         self.compute_forces();
+    }
+
+    /// The forces and torques the next half kick will use (buoyancy and drag included).
+    pub fn pending_forces(&self) -> (&[Vector3<f64>], &[Vector3<f64>]) {
+        (&self.total_force, &self.total_torque)
+    }
+
+    /// Restores the forces of a saved state, so that the next step continues bitwise as
+    /// the uninterrupted run would (the saved forces were evaluated with half-step
+    /// velocities, which a fresh evaluation from the saved state could not reproduce).
+    pub fn restore_pending_forces(
+        &mut self,
+        force: Vec<Vector3<f64>>,
+        torque: Vec<Vector3<f64>>,
+    ) -> Result<(), String> {
+        if force.len() != self.bodies.len() || torque.len() != self.bodies.len() {
+            return Err(format!(
+                "saved state has forces for {} blocks, the world has {}",
+                force.len(),
+                self.bodies.len()
+            ));
+        }
+        self.total_force = force;
+        self.total_torque = torque;
+        Ok(())
     }
 
     /// Index of the boundary named `name`.

@@ -1,6 +1,7 @@
 //! Determinism: the same scenario gives bitwise the same records on 1 and 2 threads.
 
 use keelsim::scenario::Scenario;
+
 use std::path::Path;
 
 /// 48 blocks pressed into each other (1 mm overlaps, small random tilts) against the walls,
@@ -61,4 +62,44 @@ fn dense_run_is_bitwise_identical_on_one_and_two_threads() {
     assert!(one.len() > 10_000);
     assert!(one == two, "blocks.csv differs between 1 and 2 threads");
     let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn a_saved_and_reloaded_state_continues_bitwise() {
+    use keelsim::checkpoint::SavedState;
+    let sc = Scenario::parse(DENSE, "dense").unwrap();
+    let (mut straight, _) = sc.build("dense").unwrap();
+    straight.drag = Some(keelsim::scene::drag::WaterDrag {
+        coefficient: 1.0,
+        water_density: 1010.0,
+    });
+    let (mut first, _) = sc.build("dense").unwrap();
+    first.drag = straight.drag;
+    for _ in 0..300 {
+        straight.step().unwrap();
+        first.step().unwrap();
+    }
+    let path = std::env::temp_dir().join(format!("keelsim_state_{}.json", std::process::id()));
+    SavedState::capture(&first, "checkpoint", serde_json::Value::Null)
+        .save(&path)
+        .unwrap();
+    drop(first);
+    let mut resumed = SavedState::load(&path).unwrap().restore().unwrap();
+    for _ in 0..300 {
+        straight.step().unwrap();
+        resumed.step().unwrap();
+    }
+    assert_eq!(straight.time.to_bits(), resumed.time.to_bits());
+    let b = (&straight.bodies, &resumed.bodies);
+    for j in 0..b.0.len() {
+        assert_eq!(b.0.position[j], b.1.position[j], "block {j} position");
+        assert_eq!(b.0.velocity[j], b.1.velocity[j], "block {j} velocity");
+        assert_eq!(
+            b.0.angular_momentum[j], b.1.angular_momentum[j],
+            "block {j} angular momentum"
+        );
+        assert_eq!(b.0.orientation[j], b.1.orientation[j], "block {j} orientation");
+    }
+    assert_eq!(straight.boundary_force, resumed.boundary_force);
+    let _ = std::fs::remove_file(&path);
 }

@@ -1,7 +1,9 @@
 //! Every number the numerics and the physics depend on, with its default.
 
+use serde::{Deserialize, Serialize};
+
 /// Physical constants of the scene (SPEC §3 Table 1).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Physics {
     /// Gravitational acceleration g (m/s²). Default 9.81.
     pub gravity: f64,
@@ -23,7 +25,7 @@ impl Default for Physics {
 
 /// Numerical parameters of the native solver (the analogue of rapier's
 /// `IntegrationParameters`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Numerics {
     /// Time step Δt (s). Default 1e-4 (the reference used 1e-4 … 2e-4).
     pub dt: f64,

@@ -2,6 +2,7 @@
 
 use super::tetra::{Tetra, FACE_VERTICES};
 use nalgebra::{Matrix3, Point3, SymmetricEigen, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
 /// A face triangle of an element that lies on the block's boundary. Only these are clipped
@@ -17,6 +18,20 @@ pub struct BoundaryTriangle {
     pub tet: u32,
     /// Height of that element's opposite vertex above this face (m).
     pub height: f64,
+}
+
+/// How a block was described; enough to rebuild it exactly (saved states store this).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ShapeSource {
+    /// A box of side lengths [lx, ly, lz] (m).
+    Cuboid { size: [f64; 3] },
+    /// The convex hull of these points (m).
+    Hull { points: Vec<[f64; 3]> },
+    /// Explicit vertices (m) and elements.
+    Elements {
+        vertices: Vec<[f64; 3]>,
+        tets: Vec<[u32; 4]>,
+    },
 }
 
 /// A rigid block: vertices, tetrahedral elements, boundary triangles and mass properties,
@@ -53,6 +68,8 @@ pub struct BlockShape {
     /// o − n·x ≥ 0), one per flat face. The contact kernel cuts a face of the other block
     /// to the part inside this block before it visits the elements.
     pub face_planes: Vec<(Vector3<f64>, f64)>,
+    /// The description it was built from.
+    pub source: ShapeSource,
 }
 
 /// Why a block could not be built.
@@ -92,7 +109,24 @@ impl BlockShape {
                 [0, a, a | (1 << o[1]), 7]
             })
             .collect();
-        Self::from_elements(vertices, tets, density)
+        let mut b = Self::from_elements(vertices, tets, density)?;
+        b.source = ShapeSource::Cuboid { size };
+        Ok(b)
+    }
+
+    /// Rebuilds a block from its description.
+    pub fn from_source(source: &ShapeSource, density: f64) -> Result<Self, ShapeError> {
+        match source {
+            ShapeSource::Cuboid { size } => Self::cuboid(*size, density),
+            ShapeSource::Hull { points } => {
+                Self::convex_hull(&points.iter().map(|p| Point3::from(*p)).collect::<Vec<_>>(), density)
+            }
+            ShapeSource::Elements { vertices, tets } => Self::from_elements(
+                vertices.iter().map(|p| Point3::from(*p)).collect(),
+                tets.clone(),
+                density,
+            ),
+        }
     }
 
     /// A convex block from a point set: parry's convex hull, split by a fan of tetrahedra
@@ -106,7 +140,11 @@ impl BlockShape {
         let ci = verts.len() as u32;
         verts.push(Point3::from(c));
         let tets = tris.iter().map(|t| [ci, t[0], t[1], t[2]]).collect();
-        Self::from_elements(verts, tets, density)
+        let mut b = Self::from_elements(verts, tets, density)?;
+        b.source = ShapeSource::Hull {
+            points: points.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        };
+        Ok(b)
     }
 
     /// Builds a block from vertices and elements given in any frame: computes mass
@@ -197,6 +235,10 @@ impl BlockShape {
             aabb_max = aabb_max.sup(p);
         }
         let bounding_radius = local.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
+        let source = ShapeSource::Elements {
+            vertices: vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            tets: tets.clone(),
+        };
         let face_planes = group_faces(&local, &boundary, bounding_radius)
             .into_iter()
             .map(|(n, o, _)| (n, o))
@@ -217,6 +259,7 @@ impl BlockShape {
             aabb_min,
             aabb_max,
             face_planes,
+            source,
         })
     }
 

@@ -8,5 +8,5 @@ pub mod block;
 pub mod clip;
 pub mod tetra;
 
-pub use block::{BlockShape, BoundaryTriangle};
+pub use block::{BlockShape, BoundaryTriangle, ShapeSource};
 pub use tetra::Tetra;

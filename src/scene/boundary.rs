@@ -11,10 +11,11 @@
 //! whose area equals the circle's.
 
 use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
 
 /// A plane bounding a solid: inside is where `depth(x) = offset − normal·x ≥ 0`; `normal`
 /// is the solid's outward unit normal.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Plane {
     pub normal: Vector3<f64>,
     pub offset: f64,
@@ -38,7 +39,7 @@ impl Plane {
 /// Prescribed vertical motion of the indenter (SPEC §3): held until `start_time`, then
 /// accelerated at `acceleration` down to `speed`, then moving down at constant speed until
 /// its displacement reaches `max_displacement`, where it stops.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct IndenterMotion {
     /// Time at which the punch starts (s).
     pub start_time: f64,
@@ -82,7 +83,7 @@ impl IndenterMotion {
 }
 
 /// What kind of solid a boundary is.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum BoundaryKind {
     /// A half-space (pool wall, floor, or any fixed plane).
     HalfSpace { plane: Plane },
@@ -105,7 +106,7 @@ pub enum BoundaryKind {
 }
 
 /// One boundary of the scene.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Boundary {
     pub name: String,
     pub kind: BoundaryKind,

@@ -3,5 +3,7 @@
 
 pub mod boundary;
 pub mod buoyancy;
+pub mod drag;
+pub mod rubble;
 
 pub use boundary::{Boundary, BoundaryKind, IndenterMotion};

@@ -1,0 +1,159 @@
+//! Saved states: a generated rubble, or a checkpoint of a run in progress. A state holds
+//! everything the step needs (shapes by description, body states, boundaries, parameters,
+//! and the forces of the last evaluation), so that a reloaded state continues bitwise as the
+//! uninterrupted run would. Stored as JSON: serde_json writes every f64 in its shortest
+//! round-trip form, so nothing is rounded.
+
+use crate::dynamics::{Numerics, Physics};
+use crate::geometry::{BlockShape, ShapeSource};
+use crate::scene::drag::WaterDrag;
+use crate::scene::Boundary;
+use crate::world::{BlockInit, World};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One saved block.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SavedBody {
+    pub shape: u32,
+    pub position: [f64; 3],
+    /// Principal-frame orientation quaternion [w, x, y, z] (body → world).
+    pub orientation: [f64; 4],
+    pub velocity: [f64; 3],
+    pub angular_momentum: [f64; 3],
+    pub contact_force: [f64; 3],
+    pub contact_torque: [f64; 3],
+    pub pending_force: [f64; 3],
+    pub pending_torque: [f64; 3],
+}
+
+/// A saved world.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SavedState {
+    /// keelsim version that wrote it.
+    pub version: String,
+    /// What the state is ("rubble", "checkpoint").
+    pub kind: String,
+    pub time: f64,
+    pub step: u64,
+    pub physics: Physics,
+    pub numerics: Numerics,
+    pub drag: Option<WaterDrag>,
+    pub shapes: Vec<(ShapeSource, f64)>,
+    pub bodies: Vec<SavedBody>,
+    pub boundaries: Vec<Boundary>,
+    pub boundary_force: Vec<[f64; 3]>,
+    pub boundary_torque: Vec<[f64; 3]>,
+    /// Free-form data of the phase that wrote it (e.g. the punch's progress).
+    pub phase: serde_json::Value,
+}
+
+fn a3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl SavedState {
+    /// Captures a world.
+    pub fn capture(w: &World, kind: &str, phase: serde_json::Value) -> Self {
+        let b = &w.bodies;
+        let (pf, pt) = w.pending_forces();
+        SavedState {
+            version: env!("CARGO_PKG_VERSION").into(),
+            kind: kind.into(),
+            time: w.time,
+            step: w.step_count,
+            physics: w.physics,
+            numerics: w.numerics,
+            drag: w.drag,
+            shapes: w.shapes.iter().map(|s| (s.source.clone(), s.density)).collect(),
+            bodies: (0..b.len())
+                .map(|j| {
+                    let q = b.orientation[j].quaternion();
+                    SavedBody {
+                        shape: b.shape[j],
+                        position: a3(&b.position[j]),
+                        orientation: [q.w, q.i, q.j, q.k],
+                        velocity: a3(&b.velocity[j]),
+                        angular_momentum: a3(&b.angular_momentum[j]),
+                        contact_force: a3(&b.contact_force[j]),
+                        contact_torque: a3(&b.contact_torque[j]),
+                        pending_force: a3(&pf[j]),
+                        pending_torque: a3(&pt[j]),
+                    }
+                })
+                .collect(),
+            boundaries: w.boundaries.clone(),
+            boundary_force: w.boundary_force.iter().map(a3).collect(),
+            boundary_torque: w.boundary_torque.iter().map(a3).collect(),
+            phase,
+        }
+    }
+
+    /// Rebuilds the world exactly as it was captured.
+    pub fn restore(&self) -> Result<World, String> {
+        let shapes: Vec<BlockShape> = self
+            .shapes
+            .iter()
+            .enumerate()
+            .map(|(i, (src, rho))| BlockShape::from_source(src, *rho).map_err(|e| format!("shape {i}: {e}")))
+            .collect::<Result<_, _>>()?;
+        // Build at the saved poses, then overwrite the dynamic state field by field.
+        let inits: Vec<BlockInit> = self
+            .bodies
+            .iter()
+            .map(|sb| BlockInit {
+                shape: sb.shape,
+                position: Vector3::from(sb.position),
+                orientation: UnitQuaternion::identity(),
+                velocity: Vector3::zeros(),
+                angular_velocity: Vector3::zeros(),
+            })
+            .collect();
+        let numerics = Numerics {
+            allow_dt_above_estimate: true,
+            ..self.numerics
+        };
+        let mut w =
+            World::new(shapes, &inits, self.boundaries.clone(), self.physics, numerics).map_err(|e| e.to_string())?;
+        w.numerics = self.numerics;
+        w.warnings.clear();
+        w.drag = self.drag;
+        w.time = self.time;
+        w.step_count = self.step;
+        let b = &mut w.bodies;
+        for (j, sb) in self.bodies.iter().enumerate() {
+            let [qw, qx, qy, qz] = sb.orientation;
+            let q = UnitQuaternion::new_unchecked(Quaternion::new(qw, qx, qy, qz));
+            b.position[j] = Vector3::from(sb.position);
+            b.orientation[j] = q;
+            b.rotation[j] = q.to_rotation_matrix().into_inner();
+            b.velocity[j] = Vector3::from(sb.velocity);
+            b.angular_momentum[j] = Vector3::from(sb.angular_momentum);
+            b.contact_force[j] = Vector3::from(sb.contact_force);
+            b.contact_torque[j] = Vector3::from(sb.contact_torque);
+        }
+        w.boundary_force = self.boundary_force.iter().map(|v| Vector3::from(*v)).collect();
+        w.boundary_torque = self.boundary_torque.iter().map(|v| Vector3::from(*v)).collect();
+        w.refresh_geometry();
+        let pf = self.bodies.iter().map(|sb| Vector3::from(sb.pending_force)).collect();
+        let pt = self.bodies.iter().map(|sb| Vector3::from(sb.pending_torque)).collect();
+        w.restore_pending_forces(pf, pt)?;
+        Ok(w)
+    }
+
+    /// Writes the state atomically (to a temporary file, then renamed), so an interrupted
+    /// write never leaves a half file behind.
+    pub fn save(&self, path: &Path) -> Result<(), String> {
+        let tmp = path.with_extension("json.partial");
+        let text = serde_json::to_string(self).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::fs::write(&tmp, text).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read saved state: {e}", path.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: not a keelsim saved state: {e}", path.display()))
+    }
+}

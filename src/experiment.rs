@@ -1,0 +1,178 @@
+//! The punch-through experiment as one job: generate a rubble, punch it, analyse it. Every run
+//! folder holds the scenario it ran (`scenario.toml`), its plan (`plan.json`), and, while a
+//! phase is under way, `checkpoint.json`; `keelsim resume DIR` continues from there.
+
+use crate::checkpoint::SavedState;
+use crate::punch::{generate, punch, Control, GenerationOutcome, PhaseError, PhaseProgress, PunchOutcome};
+use crate::scenario::{LoadError, Scenario};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What a run folder is for.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Plan {
+    /// Generate a rubble and stop (`keelsim generate`).
+    Generate,
+    /// Punch a saved rubble (`keelsim punch`).
+    Punch { rubble: PathBuf, friction: Option<f64> },
+    /// Generate, then punch (`keelsim run` on a scenario with `[rubble]` and `[punch]`).
+    Full,
+}
+
+/// Any failure of an experiment.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    #[error(transparent)]
+    Phase(#[from] PhaseError),
+    #[error("{0}")]
+    Other(String),
+}
+
+/// What the phases did.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ExperimentRecord {
+    pub scenario: String,
+    pub generation: Option<GenerationOutcome>,
+    pub punch: Option<PunchOutcome>,
+    pub rubble: Option<PathBuf>,
+}
+
+fn other(e: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::Other(e.to_string())
+}
+
+/// Runs `plan` for the scenario `text` (named `name` in messages) in `dir`.
+pub fn start(
+    text: &str,
+    name: &str,
+    plan: Plan,
+    dir: &Path,
+    ctl: &Control,
+) -> Result<ExperimentRecord, ExperimentError> {
+    std::fs::create_dir_all(dir).map_err(other)?;
+    std::fs::write(dir.join("scenario.toml"), text).map_err(other)?;
+    std::fs::write(
+        dir.join("plan.json"),
+        serde_json::to_string_pretty(&plan).map_err(other)?,
+    )
+    .map_err(other)?;
+    let _ = std::fs::remove_file(dir.join("checkpoint.json"));
+    let _ = std::fs::remove_file(dir.join("experiment.json"));
+    continue_plan(
+        text,
+        name,
+        &plan,
+        dir,
+        ctl,
+        None,
+        ExperimentRecord {
+            scenario: name.into(),
+            ..Default::default()
+        },
+    )
+}
+
+/// Continues the run in `dir` from its checkpoint (or from the last finished phase).
+pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentError> {
+    let text = std::fs::read_to_string(dir.join("scenario.toml"))
+        .map_err(|e| other(format!("{}: not a keelsim run folder ({e})", dir.display())))?;
+    let plan: Plan =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).map_err(other)?).map_err(other)?;
+    let record: ExperimentRecord = std::fs::read_to_string(dir.join("experiment.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
+    let ckpt = dir.join("checkpoint.json");
+    let saved = if ckpt.exists() {
+        Some(SavedState::load(&ckpt).map_err(other)?)
+    } else {
+        None
+    };
+    let name = dir.join("scenario.toml").display().to_string();
+    continue_plan(&text, &name, &plan, dir, ctl, saved, record)
+}
+
+fn save_record(dir: &Path, r: &ExperimentRecord) -> Result<(), ExperimentError> {
+    std::fs::write(
+        dir.join("experiment.json"),
+        serde_json::to_string_pretty(r).map_err(other)?,
+    )
+    .map_err(other)
+}
+
+fn continue_plan(
+    text: &str,
+    name: &str,
+    plan: &Plan,
+    dir: &Path,
+    ctl: &Control,
+    saved: Option<SavedState>,
+    mut record: ExperimentRecord,
+) -> Result<ExperimentRecord, ExperimentError> {
+    let scenario = Scenario::parse(text, name)?;
+    let physics = scenario.physics(name).map_err(LoadError::from)?;
+    let progress: Option<PhaseProgress> = saved
+        .as_ref()
+        .and_then(|s| serde_json::from_value(s.phase.clone()).ok());
+    let in_phase = |p: &str| progress.as_ref().is_some_and(|x| x.phase == p);
+    let rubble_path = dir.join("rubble.json");
+
+    // Phase 1: generation.
+    if matches!(plan, Plan::Generate | Plan::Full) && record.generation.is_none() {
+        let (_, g) = scenario
+            .generation(name, &physics)
+            .map_err(LoadError::from)?
+            .ok_or_else(|| other(format!("{name}: the scenario has no [rubble] section to generate")))?;
+        let (mut world, resume_progress) = if in_phase("generation") {
+            (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
+        } else {
+            (scenario.build(name)?.0, None)
+        };
+        for w in &world.warnings {
+            eprintln!("keelsim: {w}");
+        }
+        let out = generate(&mut world, &g, dir, ctl, resume_progress.as_ref())?;
+        if !out.settled {
+            eprintln!("keelsim: warning: generation reached rubble.max_duration_s = {} s with rms speed {:.4} m/s above rubble.settle_speed_m_s = {} m/s; the rubble is saved as it is", g.max_duration, out.final_rms_speed, g.settle_speed);
+        }
+        record.generation = Some(out);
+        record.rubble = Some(rubble_path.clone());
+        save_record(dir, &record)?;
+    }
+    if matches!(plan, Plan::Generate) {
+        return Ok(record);
+    }
+
+    // Phase 2: the punch.
+    let settings = scenario
+        .punch_settings(name)
+        .map_err(LoadError::from)?
+        .ok_or_else(|| other(format!("{name}: the scenario has no [punch] section")))?;
+    let mut settings = settings;
+    let source = match plan {
+        Plan::Punch { rubble, friction } => {
+            if friction.is_some() {
+                settings.friction = *friction;
+            }
+            rubble.clone()
+        }
+        _ => rubble_path,
+    };
+    if record.punch.is_none() {
+        let (mut world, resume_progress) = if in_phase("punch") {
+            (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
+        } else {
+            (
+                SavedState::load(&source).map_err(other)?.restore().map_err(other)?,
+                None,
+            )
+        };
+        let out = punch(&mut world, &settings, dir, ctl, resume_progress.as_ref())?;
+        record.punch = Some(out);
+        record.rubble = Some(source);
+        save_record(dir, &record)?;
+    }
+    Ok(record)
+}

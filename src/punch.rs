@@ -1,0 +1,489 @@
+//! The punch-through experiment (SPEC §3): generate a rubble under the level ice, then push
+//! the indenter down through it and record F(δ). Each phase can be checkpointed, interrupted
+//! (Ctrl-C) and resumed, and continues bitwise as an uninterrupted run would.
+
+use crate::checkpoint::SavedState;
+use crate::output::write_vtk_mesh;
+use crate::scene::drag::WaterDrag;
+use crate::scene::BoundaryKind;
+use crate::world::{Instability, World};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use std::fs::OpenOptions;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// How generation runs and when it ends.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenerationSettings {
+    /// Water drag coefficient while the rubble forms (0: none).
+    pub drag_coefficient: f64,
+    /// Root-mean-square block speed √(2 E_k / M) below which the rubble counts as settled (m/s).
+    pub settle_speed: f64,
+    /// Shortest generation (s).
+    pub min_duration: f64,
+    /// Longest generation (s).
+    pub max_duration: f64,
+}
+
+/// How the punch runs and what it records.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PunchSettings {
+    /// Block friction during the punch (None: keep numerics.friction).
+    pub friction: Option<f64>,
+    /// Final indenter displacement (m).
+    pub delta_max: f64,
+    /// δ interval of the force record (m).
+    pub record_interval: f64,
+    /// δ interval of VTK snapshots (m).
+    pub snapshot_interval: f64,
+    /// δ at which displacement fields and keel-bottom profiles are taken (m).
+    pub field_deltas: Vec<f64>,
+    /// Cone angles α (deg) for F_α.
+    pub cone_angles_deg: Vec<f64>,
+}
+
+/// Run control shared by the phases.
+#[derive(Clone)]
+pub struct Control {
+    /// Set by the Ctrl-C handler: the phase checkpoints and stops.
+    pub interrupt: Arc<AtomicBool>,
+    /// Wall time between checkpoints.
+    pub checkpoint_every: Duration,
+    pub progress: bool,
+}
+
+impl Default for Control {
+    fn default() -> Self {
+        Control {
+            interrupt: Arc::new(AtomicBool::new(false)),
+            checkpoint_every: Duration::from_secs(300),
+            progress: false,
+        }
+    }
+}
+
+/// Why a phase stopped before its end.
+#[derive(Debug, thiserror::Error)]
+pub enum PhaseError {
+    #[error("{0}")]
+    Io(String),
+    #[error("{source} Records so far are in {}; the last checkpoint is {}.", .dir.display(), .dir.join("checkpoint.json").display())]
+    Unstable { source: Instability, dir: PathBuf },
+    #[error("interrupted at t = {time:.3} s; the state is saved in {}. Resume with: keelsim resume {}", .dir.join("checkpoint.json").display(), .dir.display())]
+    Interrupted { time: f64, dir: PathBuf },
+}
+
+fn io(e: impl std::fmt::Display) -> PhaseError {
+    PhaseError::Io(e.to_string())
+}
+
+/// Where a phase was when it was checkpointed, and the length of its CSV at that moment
+/// (rows written after the checkpoint are dropped on resume).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PhaseProgress {
+    pub phase: String,
+    pub started_at: f64,
+    pub csv_bytes: u64,
+    /// Punch only: force sums of the open record interval and the next thresholds.
+    pub punch: Option<PunchAccumulator>,
+}
+
+/// Root-mean-square block speed √(2 E_k / M) (m/s).
+pub fn rms_speed(w: &World) -> f64 {
+    let m: f64 = w.bodies.mass.iter().sum();
+    if m > 0.0 {
+        (2.0 * w.kinetic_energy() / m).sqrt()
+    } else {
+        0.0
+    }
+}
+
+fn open_csv(path: &Path, header: &str, keep_bytes: Option<u64>) -> Result<std::fs::File, PhaseError> {
+    match keep_bytes {
+        Some(n) => {
+            let f = OpenOptions::new()
+                .read(true)
+                .write(true)
+                .open(path)
+                .map_err(|e| io(format!("{}: {e}", path.display())))?;
+            f.set_len(n).map_err(io)?;
+            let mut f = OpenOptions::new().append(true).open(path).map_err(io)?;
+            f.flush().map_err(io)?;
+            Ok(f)
+        }
+        None => {
+            let mut f = std::fs::File::create(path).map_err(|e| io(format!("{}: {e}", path.display())))?;
+            writeln!(f, "{header}").map_err(io)?;
+            Ok(f)
+        }
+    }
+}
+
+fn checkpoint(w: &World, dir: &Path, progress: &PhaseProgress) -> Result<(), PhaseError> {
+    let value = serde_json::to_value(progress).map_err(io)?;
+    SavedState::capture(w, "checkpoint", value)
+        .save(&dir.join("checkpoint.json"))
+        .map_err(PhaseError::Io)
+}
+
+fn bar(show: bool, len: Option<u64>, what: &str) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let b = match len {
+        Some(n) => {
+            let b = ProgressBar::new(n);
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{prefix} [{bar:40}] {pos}/{len} mm, {elapsed_precise} elapsed, ETA {eta_precise} {msg}",
+                )
+                .unwrap()
+                .progress_chars("=> "),
+            );
+            b
+        }
+        None => {
+            let b = ProgressBar::new_spinner();
+            b.set_style(ProgressStyle::with_template("{prefix} {spinner} {elapsed_precise} {msg}").unwrap());
+            b
+        }
+    };
+    b.set_prefix(what.to_string());
+    b
+}
+
+/// Outcome of a generation.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GenerationOutcome {
+    pub simulated_time: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub settled: bool,
+    pub final_rms_speed: f64,
+}
+
+/// Lets the blocks float up under the sheet (with water drag) until the rubble has settled:
+/// rms speed below `settle_speed` after `min_duration`, or `max_duration` reached (then
+/// `settled` is false). Writes `generation.csv` every 0.05 s of simulated time, checkpoints
+/// to `checkpoint.json`, and at the end saves the rubble as `rubble.json` (drag off) and
+/// `rubble.vtk`.
+pub fn generate(
+    w: &mut World,
+    g: &GenerationSettings,
+    dir: &Path,
+    ctl: &Control,
+    resume: Option<&PhaseProgress>,
+) -> Result<GenerationOutcome, PhaseError> {
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let wall = Instant::now();
+    let started_at = resume.map_or(w.time, |p| p.started_at);
+    let step0 = w.step_count;
+    if g.drag_coefficient > 0.0 {
+        w.drag = Some(WaterDrag {
+            coefficient: g.drag_coefficient,
+            water_density: w.physics.water_density,
+        });
+    }
+    let csv_path = dir.join("generation.csv");
+    let mut csv = open_csv(
+        &csv_path,
+        "time_s,rms_speed_m_s,kinetic_energy_j,sheet_force_n,indenter_force_n",
+        resume.map(|p| p.csv_bytes),
+    )?;
+    let sheet = w
+        .boundaries
+        .iter()
+        .position(|b| matches!(b.kind, BoundaryKind::Sheet { .. }));
+    let indenter = w
+        .boundaries
+        .iter()
+        .position(|b| matches!(b.kind, BoundaryKind::Indenter { .. }));
+    let every = ((0.05 / w.numerics.dt).round() as u64).max(1);
+    let pb = bar(ctl.progress, None, "generation");
+    let mut last_ckpt = Instant::now();
+    let mut settled = false;
+    loop {
+        if w.step_count % every == 0 {
+            // Checkpoint first, so that a resumed run rewrites this check's row itself.
+            if ctl.interrupt.load(Ordering::Relaxed) || last_ckpt.elapsed() >= ctl.checkpoint_every {
+                csv.flush().map_err(io)?;
+                let bytes = std::fs::metadata(&csv_path).map_err(io)?.len();
+                checkpoint(
+                    w,
+                    dir,
+                    &PhaseProgress {
+                        phase: "generation".into(),
+                        started_at,
+                        csv_bytes: bytes,
+                        punch: None,
+                    },
+                )?;
+                last_ckpt = Instant::now();
+                if ctl.interrupt.load(Ordering::Relaxed) {
+                    pb.abandon();
+                    return Err(PhaseError::Interrupted {
+                        time: w.time,
+                        dir: dir.to_path_buf(),
+                    });
+                }
+            }
+            let v = rms_speed(w);
+            let fy = |k: Option<usize>| k.map_or(0.0, |k| w.boundary_force[k].y);
+            writeln!(
+                csv,
+                "{},{},{},{},{}",
+                w.time,
+                v,
+                w.kinetic_energy(),
+                fy(sheet),
+                fy(indenter)
+            )
+            .map_err(io)?;
+            let elapsed = w.time - started_at;
+            pb.set_message(format!(
+                "t = {:.2} s, rms speed {:.4} m/s (settled below {} m/s)",
+                elapsed, v, g.settle_speed
+            ));
+            pb.tick();
+            if elapsed >= g.min_duration && v < g.settle_speed {
+                settled = true;
+                break;
+            }
+            if elapsed >= g.max_duration {
+                break;
+            }
+        }
+        if let Err(e) = w.step() {
+            csv.flush().map_err(io)?;
+            pb.abandon();
+            return Err(PhaseError::Unstable {
+                source: e,
+                dir: dir.to_path_buf(),
+            });
+        }
+    }
+    pb.finish_and_clear();
+    csv.flush().map_err(io)?;
+    w.drag = None;
+    let outcome = GenerationOutcome {
+        simulated_time: w.time - started_at,
+        steps: w.step_count - step0,
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        settled,
+        final_rms_speed: rms_speed(w),
+    };
+    let value = serde_json::to_value(&outcome).map_err(io)?;
+    SavedState::capture(w, "rubble", value)
+        .save(&dir.join("rubble.json"))
+        .map_err(PhaseError::Io)?;
+    write_vtk_mesh(&dir.join("rubble.vtk"), w).map_err(io)?;
+    let _ = std::fs::remove_file(dir.join("checkpoint.json"));
+    Ok(outcome)
+}
+
+/// Running sums of the open force-record interval and the next δ thresholds.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PunchAccumulator {
+    pub sum_indenter: f64,
+    pub sum_sheet: f64,
+    pub sum_walls: f64,
+    pub samples: u64,
+    pub next_record: usize,
+    pub next_snapshot: usize,
+    pub next_field: usize,
+    pub snapshots: Vec<(String, f64)>,
+}
+
+/// Block poses at some δ during the punch (for displacement fields).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PoseSample {
+    pub delta: f64,
+    pub time: f64,
+    /// World vertices of every block, flattened per block.
+    pub vertices: Vec<Vec<[f64; 3]>>,
+}
+
+/// Outcome of a punch.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PunchOutcome {
+    pub start_time: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub friction: f64,
+}
+
+/// World vertices of every block.
+pub fn block_vertices(w: &World) -> Vec<Vec<[f64; 3]>> {
+    (0..w.bodies.len())
+        .map(|j| w.block_vertices(j).iter().map(|p| [p.x, p.y, p.z]).collect())
+        .collect()
+}
+
+/// Pushes the indenter from its current position by `delta_max` with the scenario's speed
+/// and acceleration, starting now. Writes `force.csv` (one row per `record_interval` of δ:
+/// the mean forces over that interval), `poses_delta_XXXmm.json` at the field δ, VTK
+/// snapshots, and checkpoints.
+pub fn punch(
+    w: &mut World,
+    p: &PunchSettings,
+    dir: &Path,
+    ctl: &Control,
+    resume: Option<&PhaseProgress>,
+) -> Result<PunchOutcome, PhaseError> {
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let wall = Instant::now();
+    let k = w
+        .boundaries
+        .iter()
+        .position(|b| matches!(b.kind, BoundaryKind::Indenter { .. }))
+        .ok_or_else(|| PhaseError::Io("the scenario has no [indenter] to punch with".into()))?;
+    let sheet = w
+        .boundaries
+        .iter()
+        .position(|b| matches!(b.kind, BoundaryKind::Sheet { .. }));
+    let walls: Vec<usize> = w
+        .boundaries
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| matches!(b.kind, BoundaryKind::HalfSpace { .. }))
+        .map(|(i, _)| i)
+        .collect();
+    let start_time = resume.map_or(w.time, |r| r.started_at);
+    if resume.is_none() {
+        if let Some(mu) = p.friction {
+            w.numerics.friction = mu;
+        }
+        w.drag = None;
+        if let BoundaryKind::Indenter { motion, .. } = &mut w.boundaries[k].kind {
+            motion.start_time = start_time;
+            motion.max_displacement = p.delta_max;
+        }
+    }
+    let delta_of = |w: &World| match &w.boundaries[k].kind {
+        BoundaryKind::Indenter { motion, .. } => motion.displacement_and_speed(w.time).0,
+        _ => unreachable!(),
+    };
+    let csv_path = dir.join("force.csv");
+    let mut csv = open_csv(
+        &csv_path,
+        "delta_m,time_s,indenter_force_n,sheet_force_n,wall_force_n,samples",
+        resume.map(|r| r.csv_bytes),
+    )?;
+    let mut acc = resume.and_then(|r| r.punch.clone()).unwrap_or_default();
+    let n_records = (p.delta_max / p.record_interval).round() as usize;
+    let pb = bar(ctl.progress, Some((p.delta_max * 1000.0).round() as u64), "punch");
+    let mut last_ckpt = Instant::now();
+    let step0 = w.step_count;
+    if resume.is_none() {
+        write_vtk_mesh(&dir.join("punch_000mm.vtk"), w).map_err(io)?;
+        acc.snapshots.push(("punch_000mm.vtk".into(), 0.0));
+        acc.next_snapshot = 1;
+    }
+    while acc.next_record < n_records {
+        if let Err(e) = w.step() {
+            csv.flush().map_err(io)?;
+            pb.abandon();
+            return Err(PhaseError::Unstable {
+                source: e,
+                dir: dir.to_path_buf(),
+            });
+        }
+        acc.sum_indenter += w.boundary_force[k].y;
+        acc.sum_sheet += sheet.map_or(0.0, |s| w.boundary_force[s].y);
+        acc.sum_walls += walls.iter().map(|&i| w.boundary_force[i].norm()).sum::<f64>();
+        acc.samples += 1;
+        let delta = delta_of(w);
+        let threshold = (acc.next_record + 1) as f64 * p.record_interval;
+        if delta >= threshold - 1e-12 {
+            let n = acc.samples as f64;
+            writeln!(
+                csv,
+                "{},{},{},{},{},{}",
+                threshold,
+                w.time,
+                acc.sum_indenter / n,
+                acc.sum_sheet / n,
+                acc.sum_walls / n,
+                acc.samples
+            )
+            .map_err(io)?;
+            acc.sum_indenter = 0.0;
+            acc.sum_sheet = 0.0;
+            acc.sum_walls = 0.0;
+            acc.samples = 0;
+            acc.next_record += 1;
+            pb.set_position((threshold * 1000.0).round() as u64);
+            pb.set_message(format!("F = {:.1} kN", w.boundary_force[k].y / 1e3));
+        }
+        if p.snapshot_interval > 0.0 && delta >= acc.next_snapshot as f64 * p.snapshot_interval - 1e-12 {
+            let name = format!(
+                "punch_{:03}mm.vtk",
+                (acc.next_snapshot as f64 * p.snapshot_interval * 1000.0).round() as u64
+            );
+            write_vtk_mesh(&dir.join(&name), w).map_err(io)?;
+            acc.snapshots.push((name, delta));
+            acc.next_snapshot += 1;
+        }
+        while acc.next_field < p.field_deltas.len() && delta >= p.field_deltas[acc.next_field] - 1e-12 {
+            let sample = PoseSample {
+                delta: p.field_deltas[acc.next_field],
+                time: w.time,
+                vertices: block_vertices(w),
+            };
+            let path = dir.join(format!(
+                "poses_delta_{:03}mm.json",
+                (sample.delta * 1000.0).round() as u64
+            ));
+            std::fs::write(&path, serde_json::to_string(&sample).map_err(io)?).map_err(io)?;
+            acc.next_field += 1;
+        }
+        if ctl.interrupt.load(Ordering::Relaxed) || last_ckpt.elapsed() >= ctl.checkpoint_every {
+            csv.flush().map_err(io)?;
+            let bytes = std::fs::metadata(&csv_path).map_err(io)?.len();
+            checkpoint(
+                w,
+                dir,
+                &PhaseProgress {
+                    phase: "punch".into(),
+                    started_at: start_time,
+                    csv_bytes: bytes,
+                    punch: Some(acc.clone()),
+                },
+            )?;
+            last_ckpt = Instant::now();
+            if ctl.interrupt.load(Ordering::Relaxed) {
+                pb.abandon();
+                return Err(PhaseError::Interrupted {
+                    time: w.time,
+                    dir: dir.to_path_buf(),
+                });
+            }
+        }
+    }
+    pb.finish_and_clear();
+    csv.flush().map_err(io)?;
+    let series: Vec<String> = acc
+        .snapshots
+        .iter()
+        .map(|(n, d)| format!("    {{ \"name\": \"{n}\", \"time\": {d} }}"))
+        .collect();
+    std::fs::write(
+        dir.join("punch.vtk.series"),
+        format!(
+            "{{\n  \"file-series-version\": \"1.0\",\n  \"files\": [\n{}\n  ]\n}}\n",
+            series.join(",\n")
+        ),
+    )
+    .map_err(io)?;
+    let _ = std::fs::remove_file(dir.join("checkpoint.json"));
+    Ok(PunchOutcome {
+        start_time,
+        steps: w.step_count - step0,
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        friction: w.numerics.friction,
+    })
+}

@@ -1,0 +1,377 @@
+//! The report of a punch-through run folder: reads what the phases wrote (scenario, rubble,
+//! force record, poses at the field δ), applies the rules of `analysis`, and writes
+//! `summary.json`, the profile and field CSVs and the SVG pictures. `keelsim analyse DIR`
+//! reruns it on a finished folder.
+
+use crate::analysis::{self, ConvexBlock, PlateauRule};
+use crate::checkpoint::SavedState;
+use crate::experiment::ExperimentRecord;
+use crate::punch::PoseSample;
+use crate::scenario::Scenario;
+use crate::svg::{self, Series};
+use crate::world::World;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Threshold of the failure-angle rule (m): v_b falls to 100 mm (SPEC §4).
+pub const FAILURE_THRESHOLD: f64 = 0.1;
+/// Column size of the keel-thickness rule (m).
+pub const KEEL_CELL: f64 = 0.2;
+/// Bins of the displacement field (m).
+pub const FIELD_DR: f64 = 0.25;
+pub const FIELD_DY: f64 = 0.2;
+/// Columns that define keel-bottom points, and the radial bins of v_b (m).
+pub const BOTTOM_CELL: f64 = 0.5;
+pub const BOTTOM_DR: f64 = 0.25;
+
+/// Results at one field δ.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct AtDelta {
+    pub delta_m: f64,
+    pub compaction: Option<f64>,
+    pub failure_angle_deg: Option<f64>,
+    pub failure_point_r_m: Option<f64>,
+    pub failure_point_y_m: Option<f64>,
+}
+
+/// Every scalar result of a run (`summary.json`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Summary {
+    pub keelsim_version: String,
+    pub scenario: String,
+    pub seed: Option<u64>,
+    pub blocks: usize,
+    pub tetrahedra: usize,
+    pub dt_s: f64,
+    pub penalty_n_m2: f64,
+    pub damping_n_s_m3: f64,
+    pub friction: f64,
+    pub indenter_diameter_m: f64,
+    pub indenter_speed_m_s: f64,
+    pub delta0_m: f64,
+    pub pool_side_m: f64,
+    pub ice_volume_m3: f64,
+    pub generation: Option<crate::punch::GenerationOutcome>,
+    pub punch: Option<crate::punch::PunchOutcome>,
+    pub plateau_rule: PlateauRule,
+    pub f_max_n: Option<f64>,
+    pub plateau_start_m: Option<f64>,
+    pub plateau_end_m: Option<f64>,
+    pub plateau_reached: Option<bool>,
+    pub keel_cell_m: f64,
+    pub h_m: f64,
+    pub h_delta0_m: f64,
+    pub porosity: f64,
+    pub tau_delta0_pa: Option<f64>,
+    /// (α in degrees, F_α in N).
+    pub cone_buoyancy_n: Vec<(f64, f64)>,
+    pub at_delta: Vec<AtDelta>,
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// World face planes of every block, for the keel-bottom rule.
+pub fn convex_blocks(w: &World) -> Vec<ConvexBlock> {
+    (0..w.bodies.len())
+        .map(|j| {
+            let sh = &w.shapes[w.bodies.shape[j] as usize];
+            let (r, c) = (&w.bodies.rotation[j], &w.bodies.position[j]);
+            let planes = sh.face_planes.iter().map(|(n, o)| {
+                let nw = r * n;
+                ([nw.x, nw.y, nw.z], o + nw.dot(c))
+            });
+            let v = w.block_vertices(j);
+            let (mut b, planes) = (
+                [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
+                planes.collect(),
+            );
+            for p in v {
+                b = [b[0].min(p.x), b[1].max(p.x), b[2].min(p.z), b[3].max(p.z)];
+            }
+            ConvexBlock { planes, bounds: b }
+        })
+        .collect()
+}
+
+fn read_force(dir: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
+    let mut rdr = csv::Reader::from_path(dir.join("force.csv"))
+        .map_err(|e| format!("{}: {e}", dir.join("force.csv").display()))?;
+    let (mut d, mut f) = (Vec::new(), Vec::new());
+    for rec in rdr.records() {
+        let rec = rec.map_err(err)?;
+        d.push(rec[0].parse::<f64>().map_err(err)?);
+        f.push(rec[2].parse::<f64>().map_err(err)?);
+    }
+    Ok((d, f))
+}
+
+fn flat(v: &[Vec<[f64; 3]>]) -> Vec<[f64; 3]> {
+    v.iter().flatten().cloned().collect()
+}
+
+/// Analyses the run folder `dir` and writes the report files into it.
+pub fn analyse(dir: &Path) -> Result<Summary, String> {
+    let text = std::fs::read_to_string(dir.join("scenario.toml"))
+        .map_err(|e| format!("{}: {e}", dir.join("scenario.toml").display()))?;
+    let name = dir.join("scenario.toml").display().to_string();
+    let sc = Scenario::parse(&text, &name).map_err(err)?;
+    let record: ExperimentRecord =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("experiment.json")).map_err(err)?).map_err(err)?;
+    let rubble_path = record.rubble.clone().ok_or("the run has no rubble")?;
+    let rubble = SavedState::load(&rubble_path)?.restore()?;
+    let ind = sc.indenter.as_ref().ok_or("the scenario has no [indenter]")?;
+    let pool = sc.pool.as_ref().ok_or("the scenario has no [pool]")?.side_m;
+    let sheet_y = sc.sheet.as_ref().and_then(|s| s.bottom_y_m).unwrap_or(0.0);
+    let d = ind.diameter_m;
+    let delta0 = sheet_y - ind.bottom_y_m;
+    let punch = sc
+        .punch_settings(&name)
+        .map_err(err)?
+        .ok_or("the scenario has no [punch]")?;
+    let phys = rubble.physics;
+
+    // Keel geometry of the rubble as punched.
+    let blocks = convex_blocks(&rubble);
+    let keel = analysis::keel_thickness(&blocks, pool, KEEL_CELL, sheet_y, d, delta0);
+    let ice: f64 = rubble
+        .bodies
+        .shape
+        .iter()
+        .map(|&s| rubble.shapes[s as usize].volume)
+        .sum();
+    let eta = analysis::porosity(keel.h, pool, d, delta0, ice);
+
+    // The force record.
+    let (deltas, forces) = read_force(dir)?;
+    let rule = PlateauRule::default();
+    let plat = analysis::plateau(&deltas, &forces, &rule);
+    let tau = plat.map(|p| analysis::tau_delta0(p.f_max, d, keel.h_delta0));
+    let cones: Vec<(f64, f64)> = punch
+        .cone_angles_deg
+        .iter()
+        .map(|&a| {
+            (
+                a,
+                analysis::cone_buoyancy(
+                    a.to_radians(),
+                    keel.h_delta0,
+                    d,
+                    eta,
+                    phys.water_density,
+                    phys.ice_density,
+                    phys.gravity,
+                ),
+            )
+        })
+        .collect();
+
+    // Fields and profiles at the chosen δ.
+    let p0 = flat(&crate::punch::block_vertices(&rubble));
+    let bottom = analysis::keel_bottom_points(&p0, BOTTOM_CELL);
+    let r_max = pool / 2.0 * std::f64::consts::SQRT_2;
+    let y_bottom = p0.iter().map(|p| p[1]).fold(0.0, f64::min);
+    let mut at_delta = Vec::new();
+    let mut profiles = Vec::new();
+    let mut fa_csv = String::from("delta_m,failure_angle_deg,r_t_m,y_t_m,compaction\n");
+    for &fd in &punch.field_deltas {
+        let tag = format!("{:03}mm", (fd * 1000.0).round() as u64);
+        let Ok(t) = std::fs::read_to_string(dir.join(format!("poses_delta_{tag}.json"))) else {
+            continue;
+        };
+        let sample: PoseSample = serde_json::from_str(&t).map_err(err)?;
+        let p = flat(&sample.vertices);
+        let field = analysis::displacement_field(&p0, &p, FIELD_DR, FIELD_DY, r_max.min(pool / 2.0), sheet_y, y_bottom);
+        let mut csv = String::from("r_m,y_m,v_r_m,points\n");
+        for iy in 0..field.ny {
+            for ir in 0..field.nr {
+                let k = iy * field.nr + ir;
+                if field.count[k] > 0 {
+                    csv.push_str(&format!(
+                        "{},{},{},{}\n",
+                        (ir as f64 + 0.5) * field.dr,
+                        sheet_y - (iy as f64 + 0.5) * field.dy,
+                        field.mean[k],
+                        field.count[k]
+                    ));
+                }
+            }
+        }
+        std::fs::write(dir.join(format!("field_{tag}.csv")), csv).map_err(err)?;
+        let vmax = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(fd, f64::max);
+        let vmin = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
+        let map = svg::cell_map(
+            &format!("Downward displacement v_r(r, y) at δ = {} mm", (fd * 1000.0).round()),
+            "r [m] (initial)",
+            "y [m] (initial)",
+            field.nr,
+            field.ny,
+            field.dr,
+            field.dy,
+            sheet_y,
+            &field.mean,
+            vmin,
+            vmax,
+            "v_r [m]",
+        );
+        std::fs::write(dir.join(format!("field_{tag}.svg")), map).map_err(err)?;
+        let prof = analysis::bottom_profile(&p0, &p, &bottom, BOTTOM_DR, r_max);
+        let mut csv = String::from("r_m,v_b_m,y_bottom_m,points\n");
+        for k in 0..prof.r.len() {
+            csv.push_str(&format!(
+                "{},{},{},{}\n",
+                prof.r[k], prof.v_b[k], prof.y0[k], prof.count[k]
+            ));
+        }
+        std::fs::write(dir.join(format!("keel_bottom_{tag}.csv")), csv).map_err(err)?;
+        let fa = analysis::failure_angle(&prof, d, FAILURE_THRESHOLD);
+        let comp = analysis::compaction(&p0, &p, &bottom, d, sample.delta, keel.h_delta0);
+        let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+        fa_csv.push_str(&format!(
+            "{},{},{},{},{}\n",
+            fd,
+            opt(fa.map(|f| f.0.to_degrees())),
+            opt(fa.map(|f| f.1)),
+            opt(fa.map(|f| f.2)),
+            opt(comp)
+        ));
+        at_delta.push(AtDelta {
+            delta_m: fd,
+            compaction: comp,
+            failure_angle_deg: fa.map(|f| f.0.to_degrees()),
+            failure_point_r_m: fa.map(|f| f.1),
+            failure_point_y_m: fa.map(|f| f.2),
+        });
+        profiles.push((fd, prof));
+    }
+    std::fs::write(dir.join("failure_angle.csv"), fa_csv).map_err(err)?;
+
+    // Pictures.
+    let mut series = vec![Series {
+        name: "F(δ)".into(),
+        points: deltas
+            .iter()
+            .zip(&forces)
+            .map(|(a, b)| (a * 1000.0, b / 1000.0))
+            .collect(),
+        dashed: false,
+    }];
+    if let Some(p) = plat {
+        series.push(Series {
+            name: format!("F_MAX = {:.1} kN", p.f_max / 1000.0),
+            points: vec![(p.start * 1000.0, p.f_max / 1000.0), (p.end * 1000.0, p.f_max / 1000.0)],
+            dashed: true,
+        });
+    }
+    let title = format!(
+        "Indenter force, μ = {}",
+        record.punch.as_ref().map_or(f64::NAN, |p| p.friction)
+    );
+    std::fs::write(
+        dir.join("force.svg"),
+        svg::line_plot(&title, "δ [mm]", "F [kN]", &series, true),
+    )
+    .map_err(err)?;
+    let vb: Vec<Series> = profiles
+        .iter()
+        .map(|(fd, p)| Series {
+            name: format!("δ = {} mm", (fd * 1000.0).round()),
+            points: p.r.iter().zip(&p.v_b).map(|(r, v)| (*r, v * 1000.0)).collect(),
+            dashed: false,
+        })
+        .collect();
+    std::fs::write(
+        dir.join("keel_bottom.svg"),
+        svg::line_plot("Keel-bottom displacement v_b(r)", "r [m]", "v_b [mm]", &vb, true),
+    )
+    .map_err(err)?;
+    let fa_pts: Vec<(f64, f64)> = at_delta
+        .iter()
+        .filter_map(|a| a.failure_angle_deg.map(|x| (a.delta_m * 1000.0, x)))
+        .collect();
+    std::fs::write(
+        dir.join("failure_angle.svg"),
+        svg::line_plot(
+            "Failure angle α_t(δ) (v_t = 100 mm)",
+            "δ [mm]",
+            "α_t [°]",
+            &[Series {
+                name: "α_t".into(),
+                points: fa_pts,
+                dashed: false,
+            }],
+            true,
+        ),
+    )
+    .map_err(err)?;
+    let polys: Vec<Vec<(f64, f64)>> = (0..rubble.bodies.len())
+        .map(|j| svg::hull_2d(rubble.block_vertices(j).iter().map(|p| (p.x, p.y)).collect()))
+        .collect();
+    let r = d / 2.0;
+    let marks = vec![
+        Series {
+            name: "sheet".into(),
+            points: vec![(-pool / 2.0, sheet_y), (-r, sheet_y)],
+            dashed: false,
+        },
+        Series {
+            name: "indenter".into(),
+            points: vec![(-r, sheet_y + 0.3), (-r, -delta0), (r, -delta0), (r, sheet_y + 0.3)],
+            dashed: false,
+        },
+    ];
+    std::fs::write(
+        dir.join("side_view.svg"),
+        svg::polygons(
+            "Rubble as punched (side view, all blocks projected on x–y)",
+            "x [m]",
+            "y [m]",
+            &polys,
+            &marks,
+        ),
+    )
+    .map_err(err)?;
+
+    let summary = Summary {
+        keelsim_version: env!("CARGO_PKG_VERSION").into(),
+        scenario: sc.name.clone().unwrap_or_default(),
+        seed: sc.rubble.as_ref().and_then(|r| r.seed),
+        blocks: rubble.bodies.len(),
+        tetrahedra: rubble
+            .bodies
+            .shape
+            .iter()
+            .map(|&s| rubble.shapes[s as usize].tets.len())
+            .sum(),
+        dt_s: rubble.numerics.dt,
+        penalty_n_m2: rubble.numerics.penalty,
+        damping_n_s_m3: rubble.numerics.damping,
+        friction: record.punch.as_ref().map_or(rubble.numerics.friction, |p| p.friction),
+        indenter_diameter_m: d,
+        indenter_speed_m_s: ind.speed_m_s.unwrap_or(0.0),
+        delta0_m: delta0,
+        pool_side_m: pool,
+        ice_volume_m3: ice,
+        generation: record.generation.clone(),
+        punch: record.punch.clone(),
+        plateau_rule: rule,
+        f_max_n: plat.map(|p| p.f_max),
+        plateau_start_m: plat.map(|p| p.start),
+        plateau_end_m: plat.map(|p| p.end),
+        plateau_reached: plat.map(|p| p.reached),
+        keel_cell_m: keel.cell,
+        h_m: keel.h,
+        h_delta0_m: keel.h_delta0,
+        porosity: eta,
+        tau_delta0_pa: tau,
+        cone_buoyancy_n: cones,
+        at_delta,
+    };
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary).map_err(err)?,
+    )
+    .map_err(err)?;
+    Ok(summary)
+}

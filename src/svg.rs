@@ -1,0 +1,378 @@
+//! Minimal SVG figures: line plots with axes and legends, and cell maps with a colour bar.
+//! Hand-written so the pictures need no plotting stack; every figure is a function of data.
+
+use std::fmt::Write;
+
+const W: f64 = 720.0;
+const H: f64 = 480.0;
+const L: f64 = 80.0; // left margin
+const R: f64 = 150.0; // right margin (legend, colour bar)
+const T: f64 = 40.0;
+const B: f64 = 60.0;
+const COLOURS: [&str; 8] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",
+];
+
+/// A named polyline; `dashed` for reference lines.
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    pub dashed: bool,
+}
+
+fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let span = (hi - lo).max(1e-12);
+    let raw = span / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| span / s <= 6.0)
+        .unwrap_or(10.0 * mag);
+    let k0 = (lo / step - 1e-9).ceil() as i64;
+    let mut out = Vec::new();
+    let mut k = k0;
+    while (k as f64) * step <= hi + 1e-9 * span {
+        // Round to the step's decimal places so labels print cleanly.
+        let units = ((k as f64) * step / mag).round();
+        let t = if mag < 1.0 {
+            units / (1.0 / mag).round()
+        } else {
+            units * mag
+        };
+        out.push(if t == 0.0 { 0.0 } else { t });
+        k += 1;
+    }
+    out
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+struct Frame {
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Frame {
+    fn px(&self, x: f64) -> f64 {
+        L + (x - self.x.0) / (self.x.1 - self.x.0) * (W - L - R)
+    }
+    fn py(&self, y: f64) -> f64 {
+        H - B - (y - self.y.0) / (self.y.1 - self.y.0) * (H - T - B)
+    }
+}
+
+fn axes(o: &mut String, f: &Frame, title: &str, xlabel: &str, ylabel: &str) {
+    let _ = writeln!(
+        o,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/>"#
+    );
+    let _ = writeln!(
+        o,
+        r#"<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
+        (L + W - R) / 2.0,
+        esc(title)
+    );
+    let _ = writeln!(
+        o,
+        r#"<rect x="{L}" y="{T}" width="{}" height="{}" fill="none" stroke="black"/>"#,
+        W - L - R,
+        H - T - B
+    );
+    for t in nice_ticks(f.x.0, f.x.1) {
+        let x = f.px(t);
+        let _ = writeln!(
+            o,
+            r#"<line x1="{x}" y1="{}" x2="{x}" y2="{}" stroke="black"/><text x="{x}" y="{}" text-anchor="middle">{}</text>"#,
+            H - B,
+            H - B + 5.0,
+            H - B + 18.0,
+            fmt(t)
+        );
+    }
+    for t in nice_ticks(f.y.0, f.y.1) {
+        let y = f.py(t);
+        let _ = writeln!(
+            o,
+            r#"<line x1="{}" y1="{y}" x2="{L}" y2="{y}" stroke="black"/><text x="{}" y="{}" text-anchor="end">{}</text>"#,
+            L - 5.0,
+            L - 8.0,
+            y + 4.0,
+            fmt(t)
+        );
+    }
+    let _ = writeln!(
+        o,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+        (L + W - R) / 2.0,
+        H - 15.0,
+        esc(xlabel)
+    );
+    let _ = writeln!(
+        o,
+        r#"<text transform="translate(18,{}) rotate(-90)" text-anchor="middle">{}</text>"#,
+        (T + H - B) / 2.0,
+        esc(ylabel)
+    );
+}
+
+fn fmt(v: f64) -> String {
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
+}
+
+fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-12 {
+        return (lo - 0.5, hi + 0.5);
+    }
+    (lo, hi)
+}
+
+/// A line plot of several series. Axis ranges cover all points (y from 0 when `y_from_zero`).
+pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_from_zero: bool) -> String {
+    let (x0, x1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let (mut y0, mut y1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    if y_from_zero {
+        y0 = y0.min(0.0);
+        y1 = y1.max(0.0);
+    }
+    let pad = 0.05 * (y1 - y0);
+    let f = Frame {
+        x: (x0, x1),
+        y: (y0 - if y_from_zero && y0 == 0.0 { 0.0 } else { pad }, y1 + pad),
+    };
+    let mut o = String::new();
+    axes(&mut o, &f, title, xlabel, ylabel);
+    for (i, s) in series.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        let pts: Vec<String> = s
+            .points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .map(|p| format!("{:.2},{:.2}", f.px(p.0), f.py(p.1)))
+            .collect();
+        let dash = if s.dashed { r#" stroke-dasharray="6,4""# } else { "" };
+        if pts.len() == 1 {
+            let (x, y) = (f.px(s.points[0].0), f.py(s.points[0].1));
+            let _ = writeln!(o, r#"<circle cx="{x}" cy="{y}" r="3" fill="{c}"/>"#);
+        } else {
+            let _ = writeln!(
+                o,
+                r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="1.5"{dash}/>"#,
+                pts.join(" ")
+            );
+        }
+        let ly = T + 15.0 + 18.0 * i as f64;
+        let _ = writeln!(
+            o,
+            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#,
+            W - R + 10.0,
+            W - R + 30.0,
+            W - R + 35.0,
+            ly + 4.0,
+            esc(&s.name)
+        );
+    }
+    o.push_str("</svg>\n");
+    o
+}
+
+/// A cell map: `values[iy * nx + ix]` on cells [x0 + ix dx, …) × [y_top − (iy+1) dy, y_top − iy dy),
+/// NaN cells left blank; colour from blue (low) to red (high) over [vmin, vmax].
+#[allow(clippy::too_many_arguments)]
+pub fn cell_map(
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    nx: usize,
+    ny: usize,
+    dx: f64,
+    dy: f64,
+    y_top: f64,
+    values: &[f64],
+    vmin: f64,
+    vmax: f64,
+    unit: &str,
+) -> String {
+    let f = Frame {
+        x: (0.0, nx as f64 * dx),
+        y: (y_top - ny as f64 * dy, y_top),
+    };
+    let mut o = String::new();
+    axes(&mut o, &f, title, xlabel, ylabel);
+    let colour = |v: f64| {
+        let t = ((v - vmin) / (vmax - vmin).max(1e-12)).clamp(0.0, 1.0);
+        let (r, g, b) = (255.0 * t, 255.0 * (1.0 - (2.0 * t - 1.0).abs()), 255.0 * (1.0 - t));
+        format!("rgb({:.0},{:.0},{:.0})", r, g, b)
+    };
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let v = values[iy * nx + ix];
+            if !v.is_finite() {
+                continue;
+            }
+            let (xa, xb) = (f.px(ix as f64 * dx), f.px((ix + 1) as f64 * dx));
+            let (ya, yb) = (f.py(y_top - iy as f64 * dy), f.py(y_top - (iy + 1) as f64 * dy));
+            let _ = writeln!(
+                o,
+                r#"<rect x="{xa:.2}" y="{ya:.2}" width="{:.2}" height="{:.2}" fill="{}"/>"#,
+                xb - xa + 0.3,
+                yb - ya + 0.3,
+                colour(v)
+            );
+        }
+    }
+    for k in 0..=10 {
+        let v = vmin + (vmax - vmin) * k as f64 / 10.0;
+        let y = H - B - (H - T - B) * k as f64 / 10.0;
+        let _ = writeln!(
+            o,
+            r#"<rect x="{}" y="{}" width="20" height="{:.2}" fill="{}"/><text x="{}" y="{}">{}</text>"#,
+            W - R + 20.0,
+            y - (H - T - B) / 10.0,
+            (H - T - B) / 10.0 + 0.5,
+            colour(v),
+            W - R + 45.0,
+            y + 4.0,
+            fmt((v * 1000.0).round() / 1000.0)
+        );
+    }
+    let _ = writeln!(o, r#"<text x="{}" y="{}">{}</text>"#, W - R + 20.0, T - 8.0, esc(unit));
+    o.push_str("</svg>\n");
+    o
+}
+
+/// Polygons in the (x, y) plane (a side view), filled light and outlined.
+pub fn polygons(title: &str, xlabel: &str, ylabel: &str, polys: &[Vec<(f64, f64)>], marks: &[Series]) -> String {
+    let (x0, x1) = range(
+        polys
+            .iter()
+            .flatten()
+            .map(|p| p.0)
+            .chain(marks.iter().flat_map(|s| s.points.iter().map(|p| p.0))),
+    );
+    let (y0, y1) = range(
+        polys
+            .iter()
+            .flatten()
+            .map(|p| p.1)
+            .chain(marks.iter().flat_map(|s| s.points.iter().map(|p| p.1))),
+    );
+    let f = Frame {
+        x: (x0, x1),
+        y: (y0, y1),
+    };
+    let mut o = String::new();
+    axes(&mut o, &f, title, xlabel, ylabel);
+    for p in polys {
+        let pts: Vec<String> = p.iter().map(|q| format!("{:.1},{:.1}", f.px(q.0), f.py(q.1))).collect();
+        let _ = writeln!(
+            o,
+            r##"<polygon points="{}" fill="#cfe3f3" fill-opacity="0.5" stroke="#2b5d8a" stroke-width="0.4"/>"##,
+            pts.join(" ")
+        );
+    }
+    for (i, s) in marks.iter().enumerate() {
+        let c = COLOURS[(i + 1) % COLOURS.len()];
+        let pts: Vec<String> = s
+            .points
+            .iter()
+            .map(|q| format!("{:.1},{:.1}", f.px(q.0), f.py(q.1)))
+            .collect();
+        let _ = writeln!(
+            o,
+            r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
+            pts.join(" ")
+        );
+        let ly = T + 15.0 + 18.0 * i as f64;
+        let _ = writeln!(
+            o,
+            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"/><text x="{}" y="{}">{}</text>"#,
+            W - R + 10.0,
+            W - R + 30.0,
+            W - R + 35.0,
+            ly + 4.0,
+            esc(&s.name)
+        );
+    }
+    o.push_str("</svg>\n");
+    o
+}
+
+/// 2D convex hull (monotone chain), counter-clockwise.
+pub fn hull_2d(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
+    let mut lower: Vec<(f64, f64)> = Vec::new();
+    for &p in &pts {
+        while lower.len() >= 2 && cross(lower[lower.len() - 2], lower[lower.len() - 1], p) <= 0.0 {
+            lower.pop();
+        }
+        lower.push(p);
+    }
+    let mut upper: Vec<(f64, f64)> = Vec::new();
+    for &p in pts.iter().rev() {
+        while upper.len() >= 2 && cross(upper[upper.len() - 2], upper[upper.len() - 1], p) <= 0.0 {
+            upper.pop();
+        }
+        upper.push(p);
+    }
+    lower.pop();
+    upper.pop();
+    lower.extend(upper);
+    lower
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_and_cover_the_range() {
+        assert_eq!(nice_ticks(0.0, 0.7), vec![0.0, 0.2, 0.4, 0.6]);
+        assert_eq!(nice_ticks(0.0, 0.5), vec![0.0, 0.1, 0.2, 0.3, 0.4, 0.5]);
+        let t = nice_ticks(-2.3, 41.0);
+        assert!(t[0] >= -2.3 && *t.last().unwrap() <= 41.0 && t.len() >= 4);
+    }
+
+    #[test]
+    fn hull_of_a_square_with_an_inner_point() {
+        let h = hull_2d(vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.5, 0.5)]);
+        assert_eq!(h.len(), 4);
+    }
+
+    #[test]
+    fn a_plot_is_well_formed_svg() {
+        let s = line_plot(
+            "F",
+            "δ [m]",
+            "F [kN]",
+            &[Series {
+                name: "a<b".into(),
+                points: vec![(0.0, 1.0), (1.0, 2.0)],
+                dashed: false,
+            }],
+            true,
+        );
+        assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>") && s.contains("a&lt;b"));
+    }
+}

@@ -1,0 +1,145 @@
+//! The punch-through experiment end to end on a tiny scene: generation, the punch, the
+//! analysis and its files; interruption and resume; and the refusal of impossible scenes.
+
+use keelsim::experiment::{self, Plan};
+use keelsim::punch::Control;
+use keelsim::scenario::Scenario;
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+/// 24 blocks of 0.6 ± 0.2 m in a 4 m pool under a 1 m indenter; punched 40 mm.
+const TINY: &str = r#"
+name = "tiny"
+[numerics]
+dt_s = 2e-4
+[pool]
+side_m = 4.0
+[sheet]
+[indenter]
+diameter_m = 1.0
+bottom_y_m = -0.05
+speed_m_s = 0.05
+acceleration_m_s2 = 0.025
+[rubble]
+seed = 3
+blocks = 24
+side_mean_m = 0.6
+side_half_range_m = 0.2
+release_fraction = 0.2
+settle_speed_m_s = 0.02
+min_duration_s = 0.5
+max_duration_s = 4.0
+[punch]
+friction = 0.3
+delta_max_m = 0.04
+field_deltas_m = [0.02, 0.04]
+snapshot_interval_m = 0.02
+"#;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("keelsim_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn tiny_punch_through_runs_end_to_end_and_reports_every_quantity() {
+    let dir = tmp("tiny_e2e");
+    let rec = experiment::start(TINY, "tiny", Plan::Full, &dir, &Control::default()).unwrap();
+    let g = rec.generation.unwrap();
+    assert!(g.steps > 0 && g.simulated_time >= 0.5);
+    let s = keelsim::report::analyse(&dir).unwrap();
+    assert_eq!(s.blocks, 24);
+    assert_eq!(s.tetrahedra, 144);
+    // 40 mm at 1 mm per record.
+    let force = std::fs::read_to_string(dir.join("force.csv")).unwrap();
+    assert_eq!(force.lines().count(), 41);
+    assert!(
+        s.h_m > 0.0 && s.h_delta0_m >= 0.0 && (0.0..1.0).contains(&s.porosity),
+        "{s:?}"
+    );
+    // The indenter pushes into the rubble: the force on it is upward (positive) and F_MAX
+    // is positive; τ follows from it by its formula.
+    let f_max = s.f_max_n.unwrap();
+    assert!(f_max > 0.0);
+    if s.h_delta0_m > 0.0 {
+        let tau = f_max / (std::f64::consts::PI * 1.0 * s.h_delta0_m);
+        assert!((s.tau_delta0_pa.unwrap() - tau).abs() <= 1e-12 * tau);
+    }
+    assert_eq!(s.cone_buoyancy_n.len(), 3);
+    for f in [
+        "summary.json",
+        "force.svg",
+        "field_020mm.csv",
+        "field_040mm.svg",
+        "keel_bottom_040mm.csv",
+        "keel_bottom.svg",
+        "failure_angle.csv",
+        "failure_angle.svg",
+        "side_view.svg",
+        "rubble.json",
+        "rubble.vtk",
+        "punch_000mm.vtk",
+        "punch_040mm.vtk",
+        "punch.vtk.series",
+        "generation.csv",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_interrupted_generation_resumes_to_the_same_rubble() {
+    let straight = tmp("tiny_straight");
+    experiment::start(TINY, "tiny", Plan::Generate, &straight, &Control::default()).unwrap();
+    // Interrupt at the first check (the flag is already set), then resume.
+    let broken = tmp("tiny_broken");
+    let ctl = Control {
+        checkpoint_every: Duration::from_secs(3600),
+        ..Control::default()
+    };
+    ctl.interrupt.store(true, Ordering::SeqCst);
+    let e = experiment::start(TINY, "tiny", Plan::Generate, &broken, &ctl).unwrap_err();
+    assert!(e.to_string().contains("keelsim resume"), "{e}");
+    assert!(broken.join("checkpoint.json").exists());
+    experiment::resume(&broken, &Control::default()).unwrap();
+    let a = std::fs::read_to_string(straight.join("rubble.json")).unwrap();
+    let b = std::fs::read_to_string(broken.join("rubble.json")).unwrap();
+    // Same state bit for bit (the phase record inside differs only in wall time).
+    let (sa, sb): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_str(&a).unwrap(), serde_json::from_str(&b).unwrap());
+    assert_eq!(sa["bodies"], sb["bodies"]);
+    assert_eq!(sa["time"], sb["time"]);
+    let (ga, gb) = (
+        std::fs::read_to_string(straight.join("generation.csv")).unwrap(),
+        std::fs::read_to_string(broken.join("generation.csv")).unwrap(),
+    );
+    assert!(ga == gb, "generation.csv differs after resume");
+    let _ = std::fs::remove_dir_all(&straight);
+    let _ = std::fs::remove_dir_all(&broken);
+}
+
+#[test]
+fn impossible_scenes_are_refused_before_any_step() {
+    let bad = |from: &str, to: &str| -> String {
+        let text = TINY.replace(from, to);
+        match Scenario::parse(&text, "bad.toml").and_then(|s| s.build("bad.toml").map(|_| ())) {
+            Ok(()) => panic!("accepted: {from} → {to}"),
+            Err(e) => e.to_string(),
+        }
+    };
+    let e = bad("diameter_m = 1.0", "diameter_m = 4.5");
+    assert!(e.contains("indenter.diameter_m") && e.contains("pool.side_m"), "{e}");
+    let e = bad("bottom_y_m = -0.05", "bottom_y_m = 0.05");
+    assert!(e.contains("δ0"), "{e}");
+    let e = bad("blocks = 24", "target_keel_depth_m = 0.04");
+    assert!(e.contains("δ0") && e.contains("keel depth"), "{e}");
+    let e = bad("side_half_range_m = 0.2", "side_half_range_m = 0.6");
+    assert!(e.contains("rubble.side_half_range_m"), "{e}");
+    let e = bad("side_mean_m = 0.6", "side_mean_m = 0.0");
+    assert!(e.contains("rubble.side_mean_m") && e.contains("> 0"), "{e}");
+    let e = bad("side_m = 4.0", "side_m = 0.5");
+    assert!(e.contains("pool"), "{e}");
+}
