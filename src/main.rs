@@ -27,7 +27,7 @@ struct Cli {
 enum Command {
     /// Run a scenario file (TOML); without FILE, the built-in default scenario.
     Run {
-        /// Scenario file. Omit it to run the built-in `scenarios/default.toml`.
+        /// Scenario file. Omit it to run the built-in `scenarios/default.toml` (the quick punch-through case).
         file: Option<PathBuf>,
         /// Output folder for blocks.csv, boundaries.csv and the VTK snapshots.
         #[arg(long, short, default_value = "out")]

@@ -39,6 +39,8 @@ pub struct AtDelta {
 pub struct Summary {
     pub keelsim_version: String,
     pub scenario: String,
+    /// The scenario file the run was made from, verbatim (every input and its comment).
+    pub inputs: String,
     pub seed: Option<u64>,
     pub blocks: usize,
     pub tetrahedra: usize,
@@ -336,6 +338,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     let summary = Summary {
         keelsim_version: env!("CARGO_PKG_VERSION").into(),
         scenario: sc.name.clone().unwrap_or_default(),
+        inputs: text.clone(),
         seed: sc.rubble.as_ref().and_then(|r| r.seed),
         blocks: rubble.bodies.len(),
         tetrahedra: rubble

@@ -143,3 +143,36 @@ fn impossible_scenes_are_refused_before_any_step() {
     let e = bad("side_m = 4.0", "side_m = 0.5");
     assert!(e.contains("pool"), "{e}");
 }
+
+#[test]
+fn an_interrupted_punch_resumes_to_the_same_force_record() {
+    let gen = tmp("tiny_gen_for_punch");
+    experiment::start(TINY, "tiny", Plan::Generate, &gen, &Control::default()).unwrap();
+    let rubble = gen.join("rubble.json");
+    // The same rubble punched twice with another μ (as the reference did), once straight
+    // and once interrupted after its first step and resumed.
+    let plan = Plan::Punch {
+        rubble: rubble.clone(),
+        friction: Some(0.6),
+    };
+    let straight = tmp("tiny_punch_straight");
+    let rec = experiment::start(TINY, "tiny", plan.clone(), &straight, &Control::default()).unwrap();
+    assert_eq!(rec.punch.unwrap().friction, 0.6);
+    let broken = tmp("tiny_punch_broken");
+    let ctl = Control {
+        checkpoint_every: Duration::from_secs(3600),
+        ..Control::default()
+    };
+    ctl.interrupt.store(true, Ordering::SeqCst);
+    assert!(experiment::start(TINY, "tiny", plan, &broken, &ctl).is_err());
+    experiment::resume(&broken, &Control::default()).unwrap();
+    let (a, b) = (
+        std::fs::read_to_string(straight.join("force.csv")).unwrap(),
+        std::fs::read_to_string(broken.join("force.csv")).unwrap(),
+    );
+    assert_eq!(a.lines().count(), 41);
+    assert!(a == b, "force.csv differs after resume");
+    for d in [gen, straight, broken] {
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

@@ -88,7 +88,19 @@ fn a_time_step_above_the_estimate_is_refused_unless_overridden() {
 
 #[test]
 fn the_built_in_scenario_parses_and_builds() {
-    let (w, s) = Scenario::default_scenario().build("default").unwrap();
+    let sc = Scenario::default_scenario();
+    assert!(
+        sc.rubble.is_some() && sc.punch.is_some(),
+        "the built-in case is a punch-through"
+    );
+    let (w, _) = sc.build("default").unwrap();
+    assert!(w.bodies.len() > 100);
+    let raft = Scenario::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/raft_demo.toml"
+    )))
+    .unwrap();
+    let (w, s) = raft.build("raft_demo").unwrap();
     assert_eq!(w.bodies.len(), 75);
     assert!(s.steps > 0);
     assert!(matches!(
