@@ -108,3 +108,39 @@ fn the_built_in_scenario_parses_and_builds() {
         Err(LoadError::Parse(..))
     ));
 }
+
+#[test]
+fn an_unstable_run_stops_with_a_message_and_keeps_its_records() {
+    // Two blocks pressed 5 mm into each other with Δt forced to 20 × the estimate: the
+    // penalty oscillation explodes within a few steps.
+    let text = r#"
+[run]
+steps = 2000
+output_interval_s = 0.002
+[numerics]
+dt_s = 0.009
+damping_n_s_m3 = 0.0
+allow_dt_above_estimate = true
+[[blocks]]
+size_m = [1.1, 0.2, 1.1]
+position_m = [0.0, 0.0, 0.0]
+[[blocks]]
+size_m = [1.1, 0.2, 1.1]
+position_m = [0.0, 0.195, 0.0]
+"#;
+    let sc = Scenario::parse(text, "unstable.toml").unwrap();
+    let (mut w, settings) = sc.build("unstable.toml").unwrap();
+    assert!(!w.warnings.is_empty());
+    let dir = std::env::temp_dir().join(format!("keelsim_unstable_{}", std::process::id()));
+    let e = keelsim::run::run(&mut w, &settings, &dir, false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("unstable") && e.contains("dt_s") && e.contains("Records"),
+        "{e}"
+    );
+    let csv = std::fs::read_to_string(dir.join("blocks.csv")).unwrap();
+    assert!(csv.lines().count() >= 3, "the records before the blow-up are kept");
+    assert!(csv.lines().skip(1).all(|l| l.split(',').all(|v| !v.contains("NaN"))));
+    let _ = std::fs::remove_dir_all(&dir);
+}
