@@ -130,28 +130,16 @@ fn checkpoint(w: &World, dir: &Path, progress: &PhaseProgress) -> Result<(), Pha
         .map_err(PhaseError::Io)
 }
 
-fn bar(show: bool, len: Option<u64>, what: &str) -> ProgressBar {
+/// A progress bar over `len` units named `unit`, with elapsed time and ETA.
+fn bar(show: bool, len: u64, unit: &str, what: &str) -> ProgressBar {
     if !show {
         return ProgressBar::hidden();
     }
-    let b = match len {
-        Some(n) => {
-            let b = ProgressBar::new(n);
-            b.set_style(
-                ProgressStyle::with_template(
-                    "{prefix} [{bar:40}] {pos}/{len} mm, {elapsed_precise} elapsed, ETA {eta_precise} {msg}",
-                )
-                .unwrap()
-                .progress_chars("=> "),
-            );
-            b
-        }
-        None => {
-            let b = ProgressBar::new_spinner();
-            b.set_style(ProgressStyle::with_template("{prefix} {spinner} {elapsed_precise} {msg}").unwrap());
-            b
-        }
-    };
+    let b = ProgressBar::new(len);
+    let template = format!(
+        "{{prefix}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed_precise}} elapsed, ETA {{eta_precise}} {{msg}}"
+    );
+    b.set_style(ProgressStyle::with_template(&template).unwrap().progress_chars("=> "));
     b.set_prefix(what.to_string());
     b
 }
@@ -203,7 +191,14 @@ pub fn generate(
         .iter()
         .position(|b| matches!(b.kind, BoundaryKind::Indenter { .. }));
     let every = ((0.05 / w.numerics.dt).round() as u64).max(1);
-    let pb = bar(ctl.progress, None, "generation");
+    // Generation ends when the rubble has settled; the bar runs to the latest end
+    // (max_duration), so its ETA is an upper bound.
+    let pb = bar(
+        ctl.progress,
+        (g.max_duration * 10.0).round() as u64,
+        "ds (at most)",
+        "generation",
+    );
     let mut last_ckpt = Instant::now();
     let mut settled = false;
     loop {
@@ -244,11 +239,8 @@ pub fn generate(
             )
             .map_err(io)?;
             let elapsed = w.time - started_at;
-            pb.set_message(format!(
-                "t = {:.2} s, rms speed {:.4} m/s (settled below {} m/s)",
-                elapsed, v, g.settle_speed
-            ));
-            pb.tick();
+            pb.set_message(format!("rms speed {:.4} m/s (settled below {} m/s)", v, g.settle_speed));
+            pb.set_position((elapsed * 10.0) as u64);
             if elapsed >= g.min_duration && v < g.settle_speed {
                 settled = true;
                 break;
@@ -375,7 +367,7 @@ pub fn punch(
     )?;
     let mut acc = resume.and_then(|r| r.punch.clone()).unwrap_or_default();
     let n_records = (p.delta_max / p.record_interval).round() as usize;
-    let pb = bar(ctl.progress, Some((p.delta_max * 1000.0).round() as u64), "punch");
+    let pb = bar(ctl.progress, (p.delta_max * 1000.0).round() as u64, "mm", "punch");
     let mut last_ckpt = Instant::now();
     let step0 = w.step_count;
     if resume.is_none() {
