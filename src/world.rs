@@ -470,6 +470,16 @@ impl World {
         &self.world_vertices[self.vertex_offset[j]..self.vertex_offset[j + 1]]
     }
 
+    /// The neighbour list's candidate pairs (i < j), sorted.
+    pub fn neighbour_pairs(&self) -> &[(u32, u32)] {
+        self.neighbours.pairs()
+    }
+
+    /// Kinematic view of block j for the contact kernel.
+    pub fn body_view(&self, j: usize) -> BodyView<'_> {
+        self.view(j)
+    }
+
     /// Number of neighbour-list rebuilds so far.
     pub fn neighbour_rebuilds(&self) -> u64 {
         self.neighbours.rebuilds

@@ -103,3 +103,72 @@ fn a_saved_and_reloaded_state_continues_bitwise() {
     assert_eq!(straight.boundary_force, resumed.boundary_force);
     let _ = std::fs::remove_file(&path);
 }
+
+#[test]
+fn the_neighbour_list_never_misses_a_touching_pair() {
+    // A loose cloud of fast, spinning blocks in a box: at every step, every pair that the
+    // contact kernel finds touching (checked for all pairs) must be in the neighbour list,
+    // while the list is rebuilt only now and then.
+    use keelsim::contact::{block_pair, FaceSet, PairScratch};
+    let text = r#"
+[run]
+steps = 0
+[numerics]
+dt_s = 2e-4
+neighbour_margin_m = 0.02
+[physics]
+water_density_kg_m3 = 920.0
+[pool]
+side_m = 3.0
+[[walls]]
+point_m = [0.0, -1.5, 0.0]
+normal = [0.0, 1.0, 0.0]
+[[walls]]
+point_m = [0.0, 1.5, 0.0]
+normal = [0.0, -1.0, 0.0]
+[[block_lattice]]
+size_m = [0.5, 0.2, 0.4]
+origin_m = [-1.0, -1.0, -1.0]
+count = [4, 5, 4]
+spacing_m = [0.66, 0.5, 0.66]
+tilt_deg = 40.0
+seed = 2
+"#;
+    let (mut w, _) = Scenario::parse(text, "cloud").unwrap().build("cloud").unwrap();
+    let mut rng = 12345u64;
+    let mut next = || {
+        rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for j in 0..w.bodies.len() {
+        w.bodies.velocity[j] = nalgebra::Vector3::new(next(), next(), next()) * 4.0;
+        w.bodies.angular_momentum[j] = nalgebra::Vector3::new(next(), next(), next()) * 20.0;
+    }
+    let law = w.contact_law();
+    let mut scratch = PairScratch::default();
+    let mut touching = 0;
+    for _ in 0..400 {
+        w.step().unwrap();
+        let listed: std::collections::HashSet<(u32, u32)> = w.neighbour_pairs().iter().cloned().collect();
+        let n = w.bodies.len();
+        for i in 0..n {
+            for j in i + 1..n {
+                let wr = block_pair(&law, &w.body_view(i), &w.body_view(j), FaceSet::Boundary, &mut scratch);
+                if wr.active_element_pairs > 0 {
+                    touching += 1;
+                    assert!(
+                        listed.contains(&(i as u32, j as u32)),
+                        "pair ({i}, {j}) touches but is not listed at step {}",
+                        w.step_count
+                    );
+                }
+            }
+        }
+    }
+    assert!(touching > 100, "the cloud must collide, {touching} touching pair-steps");
+    assert!(
+        w.neighbour_rebuilds() > 5 && w.neighbour_rebuilds() < 400,
+        "rebuilds: {}",
+        w.neighbour_rebuilds()
+    );
+}
