@@ -215,7 +215,7 @@ pub struct StepBench {
 /// Times `steps` steps (after `warmup`) of a packed rubble of `n` blocks, `repeats` times.
 /// The active element pairs are counted at the end, after `warmup` steps of settling.
 pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: usize) -> StepBench {
-    let mut w = packed_rubble(
+    let w = packed_rubble(
         n,
         11,
         tilt_deg,
@@ -224,6 +224,23 @@ pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: us
             ..Numerics::default()
         },
     );
+    time_steps(w, tilt_deg, warmup, steps, repeats)
+}
+
+/// Times `steps` steps (after `warmup`) of a saved state (a generated rubble or a checkpoint),
+/// `repeats` times, with water drag off and the indenter as saved.
+pub fn saved_state_timing(
+    path: &std::path::Path,
+    warmup: u64,
+    steps: u64,
+    repeats: usize,
+) -> Result<StepBench, String> {
+    let mut w = crate::checkpoint::SavedState::load(path)?.restore()?;
+    w.drag = None;
+    Ok(time_steps(w, f64::NAN, warmup, steps, repeats))
+}
+
+fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usize) -> StepBench {
     for _ in 0..warmup {
         w.step().expect("bench rubble stays stable");
     }

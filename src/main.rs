@@ -86,6 +86,9 @@ enum Command {
         /// Block-pair evaluations per kernel timing window.
         #[arg(long, default_value_t = 5000)]
         kernel_samples: usize,
+        /// Also time steps of this saved state (rubble.json or checkpoint.json).
+        #[arg(long)]
+        state: Option<PathBuf>,
     },
 }
 
@@ -261,6 +264,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             steps,
             repeats,
             kernel_samples,
+            state,
         } => {
             println!("keelsim bench on {} threads", rayon::current_num_threads());
             for (name, rate, active) in keelsim::bench::kernel_throughput(kernel_samples) {
@@ -274,6 +278,24 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                 println!(
                     "packed rubble (tilts ≤ {}°): {} blocks, {} tetrahedra, {} candidate pairs, {} touching block pairs, {} active element pairs: median step {:.2} ms; integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
                     b.tilt_deg,
+                    b.blocks,
+                    b.tetrahedra,
+                    b.candidate_pairs,
+                    b.active_block_pairs,
+                    b.active_element_pairs,
+                    b.median_step * 1e3,
+                    100.0 * b.fractions[0],
+                    100.0 * b.fractions[1],
+                    100.0 * b.fractions[2],
+                    100.0 * b.fractions[3],
+                    100.0 * b.fractions[4]
+                );
+            }
+            if let Some(path) = state {
+                let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats).map_err(|e| anyhow::anyhow!(e))?;
+                println!(
+                    "saved state {}: {} blocks, {} tetrahedra, {} candidate pairs, {} touching block pairs, {} active element pairs: median step {:.2} ms; integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
+                    path.display(),
                     b.blocks,
                     b.tetrahedra,
                     b.candidate_pairs,
