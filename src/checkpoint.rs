@@ -37,6 +37,11 @@ pub struct SavedState {
     pub kind: String,
     pub time: f64,
     pub step: u64,
+    /// Time and step at the last change of Δt (see `World::time_origin`).
+    #[serde(default)]
+    pub time_origin: f64,
+    #[serde(default)]
+    pub step_origin: u64,
     pub physics: Physics,
     pub numerics: Numerics,
     pub drag: Option<WaterDrag>,
@@ -63,6 +68,8 @@ impl SavedState {
             kind: kind.into(),
             time: w.time,
             step: w.step_count,
+            time_origin: w.time_origin,
+            step_origin: w.step_origin,
             physics: w.physics,
             numerics: w.numerics,
             drag: w.drag,
@@ -121,6 +128,8 @@ impl SavedState {
         w.drag = self.drag;
         w.time = self.time;
         w.step_count = self.step;
+        w.time_origin = self.time_origin;
+        w.step_origin = self.step_origin;
         let b = &mut w.bodies;
         for (j, sb) in self.bodies.iter().enumerate() {
             let [qw, qx, qy, qz] = sb.orientation;

@@ -3,6 +3,7 @@
 //! (Ctrl-C) and resumed, and continues bitwise as an uninterrupted run would.
 
 use crate::checkpoint::SavedState;
+use crate::dynamics::Numerics;
 use crate::output::write_vtk_mesh;
 use crate::scene::drag::WaterDrag;
 use crate::scene::BoundaryKind;
@@ -27,6 +28,15 @@ pub struct GenerationSettings {
     pub min_duration: f64,
     /// Longest generation (s).
     pub max_duration: f64,
+    /// Optional generation-only numerics: while the blocks rise and settle, the penalty and
+    /// time step may be softer and longer (a speed-up that does not touch the punch). Once
+    /// settled, the scenario's own numerics are restored and the rubble re-settles for
+    /// `resettle` seconds (drag on) before it is saved, so that its contacts carry the
+    /// punch's penalty.
+    pub penalty: Option<f64>,
+    pub dt: Option<f64>,
+    /// Re-settling time with the scenario's numerics after generation-only numerics (s).
+    pub resettle: f64,
 }
 
 /// How the punch runs and what it records.
@@ -90,6 +100,9 @@ pub struct PhaseProgress {
     pub csv_bytes: u64,
     /// Punch only: force sums of the open record interval and the next thresholds.
     pub punch: Option<PunchAccumulator>,
+    /// Generation only: the scenario's numerics, restored after generation-only numerics.
+    #[serde(default)]
+    pub punch_numerics: Option<Numerics>,
 }
 
 /// Root-mean-square block speed √(2 E_k / M) (m/s).
@@ -170,6 +183,19 @@ pub fn generate(
     let wall = Instant::now();
     let started_at = resume.map_or(w.time, |p| p.started_at);
     let step0 = w.step_count;
+    let punch_numerics = match resume.and_then(|p| p.punch_numerics) {
+        Some(n) => n,
+        None => w.numerics,
+    };
+    if resume.is_none() && (g.penalty.is_some() || g.dt.is_some()) {
+        let n = Numerics {
+            penalty: g.penalty.unwrap_or(w.numerics.penalty),
+            dt: g.dt.unwrap_or(w.numerics.dt),
+            ..w.numerics
+        };
+        w.set_numerics(n)
+            .map_err(|e| PhaseError::Io(format!("generation numerics (rubble.penalty_n_m2 / rubble.dt_s): {e}")))?;
+    }
     if g.drag_coefficient > 0.0 {
         w.drag = Some(WaterDrag {
             coefficient: g.drag_coefficient,
@@ -215,6 +241,7 @@ pub fn generate(
                         started_at,
                         csv_bytes: bytes,
                         punch: None,
+                        punch_numerics: Some(punch_numerics),
                     },
                 )?;
                 last_ckpt = Instant::now();
@@ -259,6 +286,35 @@ pub fn generate(
         }
     }
     pb.finish_and_clear();
+    if w.numerics != punch_numerics {
+        // Back to the scenario's numerics, and let the contacts take its penalty (drag on).
+        w.set_numerics(punch_numerics)
+            .map_err(|e| PhaseError::Io(e.to_string()))?;
+        let steps = (g.resettle / w.numerics.dt).round() as u64;
+        let every = ((0.05 / w.numerics.dt).round() as u64).max(1);
+        for k in 0..steps {
+            if let Err(e) = w.step() {
+                csv.flush().map_err(io)?;
+                return Err(PhaseError::Unstable {
+                    source: e,
+                    dir: dir.to_path_buf(),
+                });
+            }
+            if (k + 1) % every == 0 {
+                let fy = |k: Option<usize>| k.map_or(0.0, |k| w.boundary_force[k].y);
+                writeln!(
+                    csv,
+                    "{},{},{},{},{}",
+                    w.time,
+                    rms_speed(w),
+                    w.kinetic_energy(),
+                    fy(sheet),
+                    fy(indenter)
+                )
+                .map_err(io)?;
+            }
+        }
+    }
     csv.flush().map_err(io)?;
     w.drag = None;
     let outcome = GenerationOutcome {
@@ -444,6 +500,7 @@ pub fn punch(
                     started_at: start_time,
                     csv_bytes: bytes,
                     punch: Some(acc.clone()),
+                    punch_numerics: None,
                 },
             )?;
             last_ckpt = Instant::now();

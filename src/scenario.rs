@@ -96,6 +96,15 @@ pub struct RubbleSection {
     pub release_fraction: Option<f64>,
     /// Water drag coefficient C_d while the rubble forms (–). Default 1.0; 0 turns drag off.
     pub drag_coefficient: Option<f64>,
+    /// Generation-only penalty (N/m²): a softer contact while the rubble forms allows a longer
+    /// generation time step. Default: numerics.penalty_n_m2 (no change).
+    pub penalty_n_m2: Option<f64>,
+    /// Generation-only time step (s), checked against the critical estimate at the
+    /// generation penalty. Default: numerics.dt_s.
+    pub dt_s: Option<f64>,
+    /// With generation-only numerics: time the settled rubble re-settles with the scenario's
+    /// numerics before it is saved (s). Default 0.5.
+    pub resettle_s: Option<f64>,
     /// Generation ends when the blocks' root-mean-square speed √(2 E_k / M) falls below this
     /// (m/s), after `min_duration_s`. Default 0.005.
     pub settle_speed_m_s: Option<f64>,
@@ -753,6 +762,15 @@ impl Scenario {
             settle_speed: c.positive("rubble.settle_speed_m_s", r.settle_speed_m_s.unwrap_or(0.005))?,
             min_duration: c.non_negative("rubble.min_duration_s", r.min_duration_s.unwrap_or(2.0))?,
             max_duration: c.positive("rubble.max_duration_s", r.max_duration_s.unwrap_or(60.0))?,
+            penalty: match r.penalty_n_m2 {
+                Some(v) => Some(c.positive("rubble.penalty_n_m2", v)?),
+                None => None,
+            },
+            dt: match r.dt_s {
+                Some(v) => Some(c.positive("rubble.dt_s", v)?),
+                None => None,
+            },
+            resettle: c.non_negative("rubble.resettle_s", r.resettle_s.unwrap_or(0.5))?,
         };
         Ok(Some((spec, g)))
     }

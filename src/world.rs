@@ -98,6 +98,10 @@ pub struct World {
     pub time: f64,
     /// Steps taken.
     pub step_count: u64,
+    /// Time and step at the last change of Δt: t = time_origin + (step − step_origin) Δt,
+    /// so that time is a product, not a running sum, and does not drift.
+    pub time_origin: f64,
+    pub step_origin: u64,
     /// The critical time-step estimate for this world.
     pub critical_step: Option<CriticalStep>,
     /// Warnings raised while setting up (e.g. Δt above the estimate with the override).
@@ -210,6 +214,8 @@ impl World {
             numerics,
             time: 0.0,
             step_count: 0,
+            time_origin: 0.0,
+            step_origin: 0,
             critical_step,
             warnings,
             boundary_force: vec![Vector3::zeros(); nb],
@@ -237,6 +243,33 @@ impl World {
         Ok(w)
     }
 
+    /// Replaces the numerical parameters mid-run (e.g. generation-only numerics), with the
+    /// same critical-step check as at set-up.
+    pub fn set_numerics(&mut self, numerics: Numerics) -> Result<(), SetupError> {
+        let est = critical_time_step(
+            &self.shapes,
+            numerics.penalty,
+            numerics.damping,
+            numerics.boundary_potential_depth,
+        );
+        if let Some(est) = &est {
+            if numerics.dt > est.dt && !numerics.allow_dt_above_estimate {
+                return Err(SetupError::TimeStepTooLarge {
+                    dt: numerics.dt,
+                    penalty: numerics.penalty,
+                    damping: numerics.damping,
+                    estimate: est.clone(),
+                });
+            }
+        }
+        // The time is counted in steps of the current dt from here on.
+        self.time_origin = self.time;
+        self.step_origin = self.step_count;
+        self.critical_step = est;
+        self.numerics = numerics;
+        Ok(())
+    }
+
     /// The contact law of block–block contacts.
     pub fn contact_law(&self) -> ContactLaw {
         ContactLaw {
@@ -253,7 +286,7 @@ impl World {
         let t0 = Instant::now();
         integrator::kick(&mut self.bodies, &self.total_force, &self.total_torque, 0.5 * dt);
         integrator::drift(&mut self.bodies, dt);
-        self.time = (self.step_count + 1) as f64 * dt;
+        self.time = self.time_origin + (self.step_count + 1 - self.step_origin) as f64 * dt;
         self.step_count += 1;
         let t1 = Instant::now();
         self.timings.integration += t1 - t0;

@@ -176,3 +176,36 @@ fn an_interrupted_punch_resumes_to_the_same_force_record() {
         let _ = std::fs::remove_dir_all(&d);
     }
 }
+
+#[test]
+fn generation_only_numerics_are_undone_before_the_rubble_is_saved() {
+    // A softer penalty and a 2.5× longer step while the rubble forms; the saved rubble must
+    // carry the scenario's own numerics, and a too long generation step is refused.
+    let text = TINY.replace(
+        "[rubble]",
+        "[rubble]\npenalty_n_m2 = 1e6\ndt_s = 5e-4\nresettle_s = 0.1",
+    );
+    let dir = tmp("tiny_gen_numerics");
+    let rec = experiment::start(&text, "tiny", Plan::Generate, &dir, &Control::default()).unwrap();
+    let state = keelsim::checkpoint::SavedState::load(&dir.join("rubble.json")).unwrap();
+    assert_eq!(state.numerics.dt, 2e-4);
+    assert_eq!(state.numerics.penalty, 1e7);
+    let g = rec.generation.unwrap();
+    assert!(
+        g.simulated_time >= 0.5 + 0.1 - 1e-9,
+        "generation plus the re-settling: {}",
+        g.simulated_time
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let too_long = TINY.replace("[rubble]", "[rubble]\ndt_s = 5e-3");
+    let e = experiment::start(
+        &too_long,
+        "tiny",
+        Plan::Generate,
+        &tmp("tiny_gen_bad"),
+        &Control::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("rubble.dt_s") && e.contains("critical time step"), "{e}");
+}
