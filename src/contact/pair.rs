@@ -53,8 +53,8 @@ pub struct PairWrench {
 }
 
 /// Reused per-thread buffers: the vertices of each block in the other's frame, and the
-/// per-element-pair sums of both roles (only the touched slots are visited and reset).
-#[derive(Default)]
+/// per-element-pair sums of both roles (only the touched slots are visited and reset), and
+/// the polygons the kernel cuts (never zeroed per call).
 pub struct PairScratch {
     a_in_b: Vec<Point3<f64>>,
     b_in_a: Vec<Point3<f64>>,
@@ -62,6 +62,21 @@ pub struct PairScratch {
     role2: Vec<RoleSum>,
     touched: Vec<u32>,
     polygons: TetraScratch,
+    faces_buf: [PositionPolygon; 2],
+}
+
+impl Default for PairScratch {
+    fn default() -> Self {
+        PairScratch {
+            a_in_b: Vec::new(),
+            b_in_a: Vec::new(),
+            role1: Vec::new(),
+            role2: Vec::new(),
+            touched: Vec::new(),
+            polygons: TetraScratch::default(),
+            faces_buf: [PositionPolygon::empty(); 2],
+        }
+    }
 }
 
 #[inline]
@@ -124,6 +139,7 @@ fn role_integrals(
     slot: impl Fn(usize, usize) -> usize,
     other: &[RoleSum],
     polygons: &mut TetraScratch,
+    faces_buf: &mut [PositionPolygon; 2],
 ) -> u32 {
     let mut tested = 0;
     for_each_face(contactor, faces, verts, rot, |e, tri, n| {
@@ -132,9 +148,9 @@ fn role_integrals(
             return;
         }
         // The part of the face inside the target block (its face planes), then its box.
-        let mut buf_a = PositionPolygon::triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
-        let mut buf_b = PositionPolygon::empty();
-        let (mut poly, mut tmp) = (&mut buf_a, &mut buf_b);
+        let (buf_a, buf_b) = faces_buf.split_at_mut(1);
+        let (mut poly, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
+        poly.set_triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
         for (pn, po) in &target.face_planes {
             let d = tri.map(|x| po - pn.dot(&x.coords));
             if d.iter().all(|&v| v <= 0.0) {
@@ -211,6 +227,7 @@ pub fn block_pair(
         role2,
         touched,
         polygons,
+        faces_buf,
     } = scratch;
     if role1.len() < na * nb {
         role1.resize(na * nb, RoleSum::default());
@@ -230,6 +247,7 @@ pub fn block_pair(
         |ea, eb| ea * nb + eb,
         role2,
         polygons,
+        faces_buf,
     );
     out.tested_element_pairs += role_integrals(
         sb,
@@ -242,6 +260,7 @@ pub fn block_pair(
         |eb, ea| ea * nb + eb,
         role1,
         polygons,
+        faces_buf,
     );
     let s = law.penalty;
     for &sl in touched.iter() {

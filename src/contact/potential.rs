@@ -2,7 +2,7 @@
 //! clipped against the four sub-tetrahedra of another element (centroid + one face), on each
 //! of which φ = 4 λ_k is linear, and φ is integrated exactly over the clipped polygons.
 
-use crate::geometry::clip::{integrate_linear, Polygon, PolygonIntegrals};
+use crate::geometry::clip::{integrate_fan, Polygon, PolygonIntegrals};
 use crate::geometry::Tetra;
 use nalgebra::{Point3, Vector3};
 
@@ -23,7 +23,7 @@ pub fn triangle_in_tetra(tri: &[Point3<f64>; 3], target: &Tetra) -> PolygonInteg
 pub struct TetraScratch {
     lam: LambdaPolygon,
     tmp: LambdaPolygon,
-    levels: [LambdaPolygon; 3],
+    levels: [LambdaPolygon; 6],
 }
 
 impl Default for TetraScratch {
@@ -31,7 +31,7 @@ impl Default for TetraScratch {
         TetraScratch {
             lam: LambdaPolygon::empty(),
             tmp: LambdaPolygon::empty(),
-            levels: [LambdaPolygon::empty(); 3],
+            levels: [LambdaPolygon::empty(); 6],
         }
     }
 }
@@ -138,15 +138,16 @@ fn tournament(
         (_, false) => tournament(poly, c, rest, target, normal, levels, out),
         (false, true) => tournament(poly, n, rest, target, normal, levels, out),
         (true, true) => {
-            // This level's buffer holds one half at a time; deeper levels use the rest.
-            let (part, deeper) = levels.split_first_mut().expect("three tournament levels");
-            poly.clip_into(part, |v| v[n] - v[c]);
-            if !part.is_empty() {
-                tournament(part, c, rest, target, normal, deeper, out);
+            // This level's two buffers hold the two halves; deeper levels use the rest.
+            let (pair, deeper) = levels.split_at_mut(2);
+            let (keep, win) = pair.split_at_mut(1);
+            let (keep, win) = (&mut keep[0], &mut win[0]);
+            poly.split_into(keep, win, |v| v[n] - v[c]);
+            if !keep.is_empty() {
+                tournament(keep, c, rest, target, normal, deeper, out);
             }
-            poly.clip_into(part, |v| v[c] - v[n]);
-            if !part.is_empty() {
-                tournament(part, n, rest, target, normal, deeper, out);
+            if !win.is_empty() {
+                tournament(win, n, rest, target, normal, deeper, out);
             }
         }
     }
@@ -165,18 +166,17 @@ fn integrate_lambda_polygon(
     k: usize,
     normal: &Vector3<f64>,
 ) -> PolygonIntegrals {
-    let mut xs = [Point3::origin(); 16];
-    let mut phis = [0.0; 16];
-    for i in 0..region.len {
-        let lam = &region.verts[i];
-        let mut x = Vector3::zeros();
-        for m in 0..4 {
-            x += target.vertices[m].coords * lam[m];
-        }
-        xs[i] = Point3::from(x);
-        phis[i] = 4.0 * lam[k];
-    }
-    integrate_linear(&xs[..region.len], &phis[..region.len], normal)
+    let v = &target.vertices;
+    integrate_fan(
+        region.verts[..region.len].iter().map(|lam| {
+            let mut x = Vector3::zeros();
+            for m in 0..4 {
+                x += v[m].coords * lam[m];
+            }
+            (x, 4.0 * lam[k])
+        }),
+        normal,
+    )
 }
 
 /// Sum over a contactor's face triangles clipped against one target element, in the target's

@@ -84,6 +84,46 @@ impl<const N: usize, const CAP: usize> Polygon<N, CAP> {
         }
     }
 
+    /// Splits the polygon by the linear function `f` into the part where f ≥ 0 (`pos`) and
+    /// the part where f ≤ 0 (`neg`) in one pass; each half is exactly what [`Self::clip_into`]
+    /// gives with f and −f.
+    #[inline]
+    pub fn split_into(&self, pos: &mut Self, neg: &mut Self, f: impl Fn(&[f64; N]) -> f64) {
+        pos.len = 0;
+        neg.len = 0;
+        if self.len == 0 {
+            return;
+        }
+        let mut prev = &self.verts[self.len - 1];
+        let mut fp = f(prev);
+        for cur in &self.verts[..self.len] {
+            let fc = f(cur);
+            let (pos_prev, pos_cur) = (fp >= 0.0, fc >= 0.0);
+            let (neg_prev, neg_cur) = (-fp >= 0.0, -fc >= 0.0);
+            if pos_prev != pos_cur || neg_prev != neg_cur {
+                let t = fp / (fp - fc);
+                let mut p = [0.0; N];
+                for k in 0..N {
+                    p[k] = prev[k] + t * (cur[k] - prev[k]);
+                }
+                if pos_prev != pos_cur {
+                    pos.push(p);
+                }
+                if neg_prev != neg_cur {
+                    neg.push(p);
+                }
+            }
+            if pos_cur {
+                pos.push(*cur);
+            }
+            if neg_cur {
+                neg.push(*cur);
+            }
+            prev = cur;
+            fp = fc;
+        }
+    }
+
     #[inline]
     fn push(&mut self, p: [f64; N]) {
         debug_assert!(self.len < CAP, "clipped polygon overflows its {CAP} vertices");
@@ -118,19 +158,25 @@ impl std::ops::AddAssign for PolygonIntegrals {
 ///   ∫ φ = a (φ_0 + φ_1 + φ_2) / 3,
 ///   ∫ φ x = a/12 · [Σ φ_j x_j + (Σ φ_j)(Σ x_j)]   (exact for a product of two linear fields).
 pub fn integrate_linear(xs: &[Point3<f64>], phis: &[f64], normal: &Vector3<f64>) -> PolygonIntegrals {
+    integrate_fan(xs.iter().zip(phis).map(|(x, f)| (x.coords, *f)), normal)
+}
+
+/// As [`integrate_linear`], with the vertices (position, value) given one by one, so that
+/// callers that compute them on the fly need no array.
+#[inline]
+pub fn integrate_fan(mut verts: impl Iterator<Item = (Vector3<f64>, f64)>, normal: &Vector3<f64>) -> PolygonIntegrals {
     let mut out = PolygonIntegrals::default();
-    if xs.len() < 3 {
+    let Some((x0, f0)) = verts.next() else { return out };
+    let Some((mut x1, mut f1)) = verts.next() else {
         return out;
-    }
-    let (x0, f0) = (xs[0].coords, phis[0]);
-    for i in 1..xs.len() - 1 {
-        let (x1, x2) = (xs[i].coords, xs[i + 1].coords);
-        let (f1, f2) = (phis[i], phis[i + 1]);
+    };
+    for (x2, f2) in verts {
         let a = 0.5 * (x1 - x0).cross(&(x2 - x0)).dot(normal);
         let fsum = f0 + f1 + f2;
         out.area += a;
         out.phi += a * fsum / 3.0;
         out.phi_x += (x0 * f0 + x1 * f1 + x2 * f2 + (x0 + x1 + x2) * fsum) * (a / 12.0);
+        (x1, f1) = (x2, f2);
     }
     // A convex polygon's fan triangles all share one orientation: fix the sign once.
     if out.area < 0.0 {
