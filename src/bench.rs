@@ -212,6 +212,17 @@ pub struct StepBench {
     pub fractions: [f64; 5],
 }
 
+impl std::fmt::Display for StepBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let p = self.fractions.map(|x| 100.0 * x);
+        write!(
+            f,
+            "{} blocks, {} tetrahedra, {} candidate pairs, {} touching block pairs, {} active element pairs: median step {:.2} ms; integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
+            self.blocks, self.tetrahedra, self.candidate_pairs, self.active_block_pairs, self.active_element_pairs, self.median_step * 1e3, p[0], p[1], p[2], p[3], p[4]
+        )
+    }
+}
+
 /// Times `steps` steps (after `warmup`) of a packed rubble of `n` blocks, `repeats` times.
 /// The active element pairs are counted at the end, after `warmup` steps of settling.
 pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: usize) -> StepBench {

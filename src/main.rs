@@ -275,39 +275,11 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             }
             for (n, tilt) in blocks.iter().flat_map(|&n| [(n, 0.0), (n, 0.01)]) {
                 let b = keelsim::bench::step_timing(n, tilt, 50, steps, repeats);
-                println!(
-                    "packed rubble (tilts ≤ {}°): {} blocks, {} tetrahedra, {} candidate pairs, {} touching block pairs, {} active element pairs: median step {:.2} ms; integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
-                    b.tilt_deg,
-                    b.blocks,
-                    b.tetrahedra,
-                    b.candidate_pairs,
-                    b.active_block_pairs,
-                    b.active_element_pairs,
-                    b.median_step * 1e3,
-                    100.0 * b.fractions[0],
-                    100.0 * b.fractions[1],
-                    100.0 * b.fractions[2],
-                    100.0 * b.fractions[3],
-                    100.0 * b.fractions[4]
-                );
+                println!("packed rubble (tilts ≤ {}°): {b}", b.tilt_deg);
             }
             if let Some(path) = state {
                 let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats).map_err(|e| anyhow::anyhow!(e))?;
-                println!(
-                    "saved state {}: {} blocks, {} tetrahedra, {} candidate pairs, {} touching block pairs, {} active element pairs: median step {:.2} ms; integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
-                    path.display(),
-                    b.blocks,
-                    b.tetrahedra,
-                    b.candidate_pairs,
-                    b.active_block_pairs,
-                    b.active_element_pairs,
-                    b.median_step * 1e3,
-                    100.0 * b.fractions[0],
-                    100.0 * b.fractions[1],
-                    100.0 * b.fractions[2],
-                    100.0 * b.fractions[3],
-                    100.0 * b.fractions[4]
-                );
+                println!("saved state {}: {b}", path.display());
             }
             Ok(())
         }
