@@ -59,19 +59,12 @@ pub fn start(
     )
     .map_err(other)?;
     let _ = std::fs::remove_file(dir.join("checkpoint.json"));
-    let _ = std::fs::remove_file(dir.join("experiment.json"));
-    continue_plan(
-        text,
-        name,
-        &plan,
-        dir,
-        ctl,
-        None,
-        ExperimentRecord {
-            scenario: name.into(),
-            ..Default::default()
-        },
-    )
+    let record = ExperimentRecord {
+        scenario: name.into(),
+        ..Default::default()
+    };
+    save_record(dir, &record)?;
+    continue_plan(text, name, &plan, dir, ctl, None, record)
 }
 
 /// Continues the run in `dir` from its checkpoint (or from the last finished phase).
@@ -112,6 +105,9 @@ fn continue_plan(
     mut record: ExperimentRecord,
 ) -> Result<ExperimentRecord, ExperimentError> {
     let scenario = Scenario::parse(text, name)?;
+    if record.scenario.is_empty() {
+        record.scenario = name.to_string();
+    }
     let physics = scenario.physics(name).map_err(LoadError::from)?;
     let progress: Option<PhaseProgress> = saved
         .as_ref()

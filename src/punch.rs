@@ -103,6 +103,12 @@ pub struct PhaseProgress {
     /// Generation only: the scenario's numerics, restored after generation-only numerics.
     #[serde(default)]
     pub punch_numerics: Option<Numerics>,
+    /// Steps and wall time of the phase up to this checkpoint (so a resumed phase reports its
+    /// totals; a leg cut off after its last checkpoint is not counted).
+    #[serde(default)]
+    pub steps_before: u64,
+    #[serde(default)]
+    pub wall_before_s: f64,
 }
 
 /// Root-mean-square block speed √(2 E_k / M) (m/s).
@@ -182,6 +188,7 @@ pub fn generate(
     std::fs::create_dir_all(dir).map_err(io)?;
     let wall = Instant::now();
     let started_at = resume.map_or(w.time, |p| p.started_at);
+    let (steps_before, wall_before) = resume.map_or((0, 0.0), |p| (p.steps_before, p.wall_before_s));
     let step0 = w.step_count;
     let punch_numerics = match resume.and_then(|p| p.punch_numerics) {
         Some(n) => n,
@@ -242,6 +249,8 @@ pub fn generate(
                         csv_bytes: bytes,
                         punch: None,
                         punch_numerics: Some(punch_numerics),
+                        steps_before: steps_before + w.step_count - step0,
+                        wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
                     },
                 )?;
                 last_ckpt = Instant::now();
@@ -319,8 +328,8 @@ pub fn generate(
     w.drag = None;
     let outcome = GenerationOutcome {
         simulated_time: w.time - started_at,
-        steps: w.step_count - step0,
-        wall_time_s: wall.elapsed().as_secs_f64(),
+        steps: steps_before + w.step_count - step0,
+        wall_time_s: wall_before + wall.elapsed().as_secs_f64(),
         settled,
         final_rms_speed: rms_speed(w),
     };
@@ -401,6 +410,7 @@ pub fn punch(
         .map(|(i, _)| i)
         .collect();
     let start_time = resume.map_or(w.time, |r| r.started_at);
+    let (steps_before, wall_before) = resume.map_or((0, 0.0), |p| (p.steps_before, p.wall_before_s));
     if resume.is_none() {
         if let Some(mu) = p.friction {
             w.numerics.friction = mu;
@@ -501,6 +511,8 @@ pub fn punch(
                     csv_bytes: bytes,
                     punch: Some(acc.clone()),
                     punch_numerics: None,
+                    steps_before: steps_before + w.step_count - step0,
+                    wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
                 },
             )?;
             last_ckpt = Instant::now();
@@ -531,8 +543,8 @@ pub fn punch(
     let _ = std::fs::remove_file(dir.join("checkpoint.json"));
     Ok(PunchOutcome {
         start_time,
-        steps: w.step_count - step0,
-        wall_time_s: wall.elapsed().as_secs_f64(),
+        steps: steps_before + w.step_count - step0,
+        wall_time_s: wall_before + wall.elapsed().as_secs_f64(),
         friction: w.numerics.friction,
     })
 }

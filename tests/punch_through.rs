@@ -93,7 +93,7 @@ fn tiny_punch_through_runs_end_to_end_and_reports_every_quantity() {
 #[test]
 fn an_interrupted_generation_resumes_to_the_same_rubble() {
     let straight = tmp("tiny_straight");
-    experiment::start(TINY, "tiny", Plan::Generate, &straight, &Control::default()).unwrap();
+    let whole = experiment::start(TINY, "tiny", Plan::Generate, &straight, &Control::default()).unwrap();
     // Interrupt at the first check (the flag is already set), then resume.
     let broken = tmp("tiny_broken");
     let ctl = Control {
@@ -104,7 +104,10 @@ fn an_interrupted_generation_resumes_to_the_same_rubble() {
     let e = experiment::start(TINY, "tiny", Plan::Generate, &broken, &ctl).unwrap_err();
     assert!(e.to_string().contains("keelsim resume"), "{e}");
     assert!(broken.join("checkpoint.json").exists());
-    experiment::resume(&broken, &Control::default()).unwrap();
+    let resumed = experiment::resume(&broken, &Control::default()).unwrap();
+    // The resumed phase reports the totals of both legs.
+    assert_eq!(resumed.generation.unwrap().steps, whole.generation.unwrap().steps);
+    assert_eq!(resumed.scenario, "tiny");
     let a = std::fs::read_to_string(straight.join("rubble.json")).unwrap();
     let b = std::fs::read_to_string(broken.join("rubble.json")).unwrap();
     // Same state bit for bit (the phase record inside differs only in wall time).
