@@ -142,6 +142,39 @@ fn open_csv(path: &Path, header: &str, keep_bytes: Option<u64>) -> Result<std::f
     }
 }
 
+/// The periodic checkpoint of a phase, and the stop on Ctrl-C: flushes the CSV, saves the
+/// state with the CSV's length, and returns `Interrupted` if the interrupt flag is set.
+/// `progress` is only called when a checkpoint is written (it may clone phase data).
+#[allow(clippy::too_many_arguments)]
+fn checkpoint_or_stop(
+    w: &World,
+    dir: &Path,
+    csv: &mut std::fs::File,
+    csv_path: &Path,
+    progress: impl FnOnce() -> PhaseProgress,
+    ctl: &Control,
+    last: &mut Instant,
+    pb: &ProgressBar,
+) -> Result<(), PhaseError> {
+    let stop = ctl.interrupt.load(Ordering::Relaxed);
+    if !stop && last.elapsed() < ctl.checkpoint_every {
+        return Ok(());
+    }
+    csv.flush().map_err(io)?;
+    let mut progress = progress();
+    progress.csv_bytes = std::fs::metadata(csv_path).map_err(io)?.len();
+    checkpoint(w, dir, &progress)?;
+    *last = Instant::now();
+    if stop {
+        pb.abandon();
+        return Err(PhaseError::Interrupted {
+            time: w.time,
+            dir: dir.to_path_buf(),
+        });
+    }
+    Ok(())
+}
+
 fn checkpoint(w: &World, dir: &Path, progress: &PhaseProgress) -> Result<(), PhaseError> {
     let value = serde_json::to_value(progress).map_err(io)?;
     SavedState::capture(w, "checkpoint", value)
@@ -237,31 +270,16 @@ pub fn generate(
     loop {
         if w.step_count % every == 0 {
             // Checkpoint first, so that a resumed run rewrites this check's row itself.
-            if ctl.interrupt.load(Ordering::Relaxed) || last_ckpt.elapsed() >= ctl.checkpoint_every {
-                csv.flush().map_err(io)?;
-                let bytes = std::fs::metadata(&csv_path).map_err(io)?.len();
-                checkpoint(
-                    w,
-                    dir,
-                    &PhaseProgress {
-                        phase: "generation".into(),
-                        started_at,
-                        csv_bytes: bytes,
-                        punch: None,
-                        punch_numerics: Some(punch_numerics),
-                        steps_before: steps_before + w.step_count - step0,
-                        wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
-                    },
-                )?;
-                last_ckpt = Instant::now();
-                if ctl.interrupt.load(Ordering::Relaxed) {
-                    pb.abandon();
-                    return Err(PhaseError::Interrupted {
-                        time: w.time,
-                        dir: dir.to_path_buf(),
-                    });
-                }
-            }
+            let progress = || PhaseProgress {
+                phase: "generation".into(),
+                started_at,
+                csv_bytes: 0,
+                punch: None,
+                punch_numerics: Some(punch_numerics),
+                steps_before: steps_before + w.step_count - step0,
+                wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
+            };
+            checkpoint_or_stop(w, dir, &mut csv, &csv_path, progress, ctl, &mut last_ckpt, &pb)?;
             let v = rms_speed(w);
             let fy = |k: Option<usize>| k.map_or(0.0, |k| w.boundary_force[k].y);
             writeln!(
@@ -499,31 +517,16 @@ pub fn punch(
             std::fs::write(&path, serde_json::to_string(&sample).map_err(io)?).map_err(io)?;
             acc.next_field += 1;
         }
-        if ctl.interrupt.load(Ordering::Relaxed) || last_ckpt.elapsed() >= ctl.checkpoint_every {
-            csv.flush().map_err(io)?;
-            let bytes = std::fs::metadata(&csv_path).map_err(io)?.len();
-            checkpoint(
-                w,
-                dir,
-                &PhaseProgress {
-                    phase: "punch".into(),
-                    started_at: start_time,
-                    csv_bytes: bytes,
-                    punch: Some(acc.clone()),
-                    punch_numerics: None,
-                    steps_before: steps_before + w.step_count - step0,
-                    wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
-                },
-            )?;
-            last_ckpt = Instant::now();
-            if ctl.interrupt.load(Ordering::Relaxed) {
-                pb.abandon();
-                return Err(PhaseError::Interrupted {
-                    time: w.time,
-                    dir: dir.to_path_buf(),
-                });
-            }
-        }
+        let progress = || PhaseProgress {
+            phase: "punch".into(),
+            started_at: start_time,
+            csv_bytes: 0,
+            punch: Some(acc.clone()),
+            punch_numerics: None,
+            steps_before: steps_before + w.step_count - step0,
+            wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
+        };
+        checkpoint_or_stop(w, dir, &mut csv, &csv_path, progress, ctl, &mut last_ckpt, &pb)?;
     }
     pb.finish_and_clear();
     csv.flush().map_err(io)?;
