@@ -196,6 +196,29 @@ fn bar(show: bool, len: u64, unit: &str, what: &str) -> ProgressBar {
     b
 }
 
+/// One row of `generation.csv` (time, rms speed, kinetic energy, sheet and indenter forces);
+/// returns the rms speed.
+fn generation_row(
+    csv: &mut std::fs::File,
+    w: &World,
+    sheet: Option<usize>,
+    indenter: Option<usize>,
+) -> Result<f64, PhaseError> {
+    let v = rms_speed(w);
+    let fy = |k: Option<usize>| k.map_or(0.0, |k| w.boundary_force[k].y);
+    writeln!(
+        csv,
+        "{},{},{},{},{}",
+        w.time,
+        v,
+        w.kinetic_energy(),
+        fy(sheet),
+        fy(indenter)
+    )
+    .map_err(io)?;
+    Ok(v)
+}
+
 /// Outcome of a generation.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GenerationOutcome {
@@ -280,18 +303,7 @@ pub fn generate(
                 wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
             };
             checkpoint_or_stop(w, dir, &mut csv, &csv_path, progress, ctl, &mut last_ckpt, &pb)?;
-            let v = rms_speed(w);
-            let fy = |k: Option<usize>| k.map_or(0.0, |k| w.boundary_force[k].y);
-            writeln!(
-                csv,
-                "{},{},{},{},{}",
-                w.time,
-                v,
-                w.kinetic_energy(),
-                fy(sheet),
-                fy(indenter)
-            )
-            .map_err(io)?;
+            let v = generation_row(&mut csv, w, sheet, indenter)?;
             let elapsed = w.time - started_at;
             pb.set_message(format!("rms speed {:.4} m/s (settled below {} m/s)", v, g.settle_speed));
             pb.set_position((elapsed * 10.0) as u64);
@@ -328,17 +340,7 @@ pub fn generate(
                 });
             }
             if (k + 1) % every == 0 {
-                let fy = |k: Option<usize>| k.map_or(0.0, |k| w.boundary_force[k].y);
-                writeln!(
-                    csv,
-                    "{},{},{},{},{}",
-                    w.time,
-                    rms_speed(w),
-                    w.kinetic_energy(),
-                    fy(sheet),
-                    fy(indenter)
-                )
-                .map_err(io)?;
+                generation_row(&mut csv, w, sheet, indenter)?;
             }
         }
     }

@@ -118,6 +118,20 @@ fn axes(o: &mut String, f: &Frame, title: &str, xlabel: &str, ylabel: &str) {
     );
 }
 
+/// The i-th legend entry in the right margin: a line sample in colour `c` and the name.
+fn legend_entry(o: &mut String, i: usize, c: &str, dash: &str, name: &str) {
+    let ly = T + 15.0 + 18.0 * i as f64;
+    let _ = writeln!(
+        o,
+        r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#,
+        W - R + 10.0,
+        W - R + 30.0,
+        W - R + 35.0,
+        ly + 4.0,
+        esc(name)
+    );
+}
+
 fn fmt(v: f64) -> String {
     let s = format!("{v:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
@@ -177,16 +191,7 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_f
                 pts.join(" ")
             );
         }
-        let ly = T + 15.0 + 18.0 * i as f64;
-        let _ = writeln!(
-            o,
-            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#,
-            W - R + 10.0,
-            W - R + 30.0,
-            W - R + 35.0,
-            ly + 4.0,
-            esc(&s.name)
-        );
+        legend_entry(&mut o, i, c, dash, &s.name);
     }
     o.push_str("</svg>\n");
     o
@@ -299,16 +304,7 @@ pub fn polygons(title: &str, xlabel: &str, ylabel: &str, polys: &[Vec<(f64, f64)
             r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
             pts.join(" ")
         );
-        let ly = T + 15.0 + 18.0 * i as f64;
-        let _ = writeln!(
-            o,
-            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"/><text x="{}" y="{}">{}</text>"#,
-            W - R + 10.0,
-            W - R + 30.0,
-            W - R + 35.0,
-            ly + 4.0,
-            esc(&s.name)
-        );
+        legend_entry(&mut o, i, c, "", &s.name);
     }
     o.push_str("</svg>\n");
     o
