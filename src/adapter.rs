@@ -34,3 +34,15 @@ pub fn convex_hull(points: &[Point3<f64>]) -> Result<(Vec<Point3<f64>>, Vec<[u32
         parry3d_f64::transformation::try_convex_hull(&pts).map_err(|e| format!("convex hull failed: {e:?}"))?;
     Ok((verts.into_iter().map(|v| Point3::from(from_parry(v))).collect(), tris))
 }
+
+/// nalgebra rotation → parry/rapier rotation.
+#[inline]
+pub fn to_parry_rotation(q: &nalgebra::UnitQuaternion<f64>) -> parry3d_f64::math::Rotation {
+    (*q).into()
+}
+
+/// parry/rapier rotation → nalgebra rotation.
+#[inline]
+pub fn from_parry_rotation(q: parry3d_f64::math::Rotation) -> nalgebra::UnitQuaternion<f64> {
+    q.into()
+}

@@ -3,6 +3,8 @@
 //! phase is under way, `checkpoint.json`; `keelsim resume DIR` continues from there.
 
 use crate::checkpoint::SavedState;
+use crate::crosscheck::RapierScene;
+use crate::world::World;
 use crate::punch::{generate, punch, Control, GenerationOutcome, PhaseError, PhaseProgress, PunchOutcome};
 use crate::scenario::{LoadError, Scenario};
 use serde::{Deserialize, Serialize};
@@ -17,6 +19,9 @@ pub enum Plan {
     Punch { rubble: PathBuf, friction: Option<f64> },
     /// Generate, then punch (`keelsim run` on a scenario with `[rubble]` and `[punch]`).
     Full,
+    /// Punch a saved rubble with the rapier model (`keelsim punch --engine rapier`). Not resumable from a
+    /// checkpoint: `keelsim resume` on it starts the punch over.
+    Crosscheck { rubble: PathBuf, friction: Option<f64> },
 }
 
 /// Any failure of an experiment.
@@ -37,6 +42,11 @@ pub struct ExperimentRecord {
     pub generation: Option<GenerationOutcome>,
     pub punch: Option<PunchOutcome>,
     pub rubble: Option<PathBuf>,
+    /// The engine of the punch: "native", or "rapier" with its numerics.
+    #[serde(default)]
+    pub engine: Option<String>,
+    #[serde(default)]
+    pub rapier: Option<crate::crosscheck::RapierSettings>,
 }
 
 fn other(e: impl std::fmt::Display) -> ExperimentError {
@@ -148,7 +158,7 @@ fn continue_plan(
         .ok_or_else(|| other(format!("{name}: the scenario has no [punch] section")))?;
     let mut settings = settings;
     let source = match plan {
-        Plan::Punch { rubble, friction } => {
+        Plan::Punch { rubble, friction } | Plan::Crosscheck { rubble, friction } => {
             if friction.is_some() {
                 settings.friction = *friction;
             }
@@ -157,16 +167,28 @@ fn continue_plan(
         _ => rubble_path,
     };
     if record.punch.is_none() {
-        let (mut world, resume_progress) = if in_phase("punch") {
-            (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
-        } else {
-            (
-                SavedState::load(&source).map_err(other)?.restore().map_err(other)?,
-                None,
-            )
+        let load = || -> Result<World, ExperimentError> {
+            SavedState::load(&source).map_err(other)?.restore().map_err(other)
         };
-        let out = punch(&mut world, &settings, dir, ctl, resume_progress.as_ref())?;
-        record.punch = Some(out);
+        if let Plan::Crosscheck { .. } = plan {
+            let rapier = scenario.rapier_settings(name).map_err(LoadError::from)?;
+            record.engine = Some("rapier".into());
+            record.rapier = Some(rapier);
+            let mut scene = RapierScene::new(load()?, &rapier).map_err(other)?;
+            scene.settle().map_err(|e| PhaseError::Unstable {
+                source: e,
+                dir: dir.to_path_buf(),
+            })?;
+            record.punch = Some(punch(&mut scene, &settings, dir, ctl, None)?);
+        } else {
+            let (mut world, resume_progress) = if in_phase("punch") {
+                (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
+            } else {
+                (load()?, None)
+            };
+            record.engine = Some("native".into());
+            record.punch = Some(punch(&mut world, &settings, dir, ctl, resume_progress.as_ref())?);
+        }
         record.rubble = Some(source);
         save_record(dir, &record)?;
     }

@@ -23,6 +23,12 @@ struct Cli {
     command: Command,
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Engine {
+    Native,
+    Rapier,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario file (TOML); without FILE, the built-in default scenario.
@@ -59,8 +65,20 @@ enum Command {
         /// Block friction for this punch (overrides the scenario).
         #[arg(long)]
         friction: Option<f64>,
+        /// The engine of the punch: the native FEM–DEM one, or the rapier3d cross-check model
+        /// of the same scene (SPEC §5; numerics from the scenario's [rapier]).
+        #[arg(long, value_enum, default_value_t = Engine::Native)]
+        engine: Engine,
         #[arg(long, short, default_value = "out")]
         out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Run (or complete) an ensemble of punches listed in a manifest (TOML): rubbles × μ ×
+    /// engine × variant; finished cases are kept. Writes <name>_results.csv and the report
+    /// beside the manifest.
+    Sweep {
+        manifest: PathBuf,
         #[arg(long)]
         quiet: bool,
     },
@@ -148,8 +166,11 @@ fn report(record: &ExperimentRecord, dir: &std::path::Path) {
     }
     if let Some(p) = &record.punch {
         eprintln!(
-            "keelsim: punch (μ = {}): {} steps, {:.1} s wall",
-            p.friction, p.steps, p.wall_time_s
+            "keelsim: punch ({} engine, μ = {}): {} steps, {:.1} s wall",
+            record.engine.as_deref().unwrap_or("native"),
+            p.friction,
+            p.steps,
+            p.wall_time_s
         );
     }
     eprintln!("keelsim: results in {}", dir.display());
@@ -177,13 +198,22 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             file,
             rubble,
             friction,
+            engine,
             out,
             quiet,
         } => {
             let text = read_text(&file)?;
-            let plan = Plan::Punch { rubble, friction };
+            let plan = match engine {
+                Engine::Native => Plan::Punch { rubble, friction },
+                Engine::Rapier => Plan::Crosscheck { rubble, friction },
+            };
             let rec = experiment::start(&text, &file.display().to_string(), plan, &out, &control(quiet))?;
             report(&rec, &out);
+            Ok(())
+        }
+        Command::Sweep { manifest, quiet } => {
+            let done = keelsim::sweep::run(&manifest, &control(quiet)).map_err(|e| anyhow::anyhow!(e))?;
+            eprintln!("keelsim sweep: {} cases finished", done.len());
             Ok(())
         }
         Command::Analyse { dir } => {

@@ -8,6 +8,7 @@ use crate::output::write_vtk_mesh;
 use crate::scene::drag::WaterDrag;
 use crate::scene::BoundaryKind;
 use crate::world::{Instability, World};
+use nalgebra::Vector3;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use std::fs::OpenOptions;
@@ -81,8 +82,10 @@ impl Default for Control {
 pub enum PhaseError {
     #[error("{0}")]
     Io(String),
-    #[error("{source} Records so far are in {}; the last checkpoint is {}.", .dir.display(), .dir.join("checkpoint.json").display())]
+    #[error("{source} Records so far are in {}; the last checkpoint (if the engine writes them) is {}.", .dir.display(), .dir.join("checkpoint.json").display())]
     Unstable { source: Instability, dir: PathBuf },
+    #[error("interrupted at t = {time:.3} s; the records so far are kept in {}. This model cannot be resumed: run the same command again to start over.", .dir.display())]
+    Stopped { time: f64, dir: PathBuf },
     #[error("interrupted at t = {time:.3} s; the state is saved in {}. Resume with: keelsim resume {}", .dir.join("checkpoint.json").display(), .dir.display())]
     Interrupted { time: f64, dir: PathBuf },
 }
@@ -400,12 +403,54 @@ pub fn block_vertices(w: &World) -> Vec<Vec<[f64; 3]>> {
         .collect()
 }
 
+/// What the punch needs of a model of the scene: the native engine (`World`), or the rapier
+/// cross-check (`crosscheck::RapierScene`), which keeps a `World` as its description of the
+/// scene (boundaries, indenter motion, block poses) and moves the blocks itself.
+pub trait PunchEngine {
+    /// The scene as a native world: time, step count, boundaries, block poses.
+    fn scene(&self) -> &World;
+    fn scene_mut(&mut self) -> &mut World;
+    /// One time step.
+    fn advance(&mut self) -> Result<(), Instability>;
+    /// Force of the blocks on boundary k over the last step (N).
+    fn boundary_force(&self, k: usize) -> Vector3<f64>;
+    /// Block–block friction μ of the punch.
+    fn set_friction(&mut self, mu: f64);
+    fn friction(&self) -> f64;
+    /// Whether `checkpoint` can save a state that `keelsim resume` continues.
+    fn resumable(&self) -> bool;
+}
+
+impl PunchEngine for World {
+    fn scene(&self) -> &World {
+        self
+    }
+    fn scene_mut(&mut self) -> &mut World {
+        self
+    }
+    fn advance(&mut self) -> Result<(), Instability> {
+        self.step()
+    }
+    fn boundary_force(&self, k: usize) -> Vector3<f64> {
+        self.boundary_force[k]
+    }
+    fn set_friction(&mut self, mu: f64) {
+        self.numerics.friction = mu;
+    }
+    fn friction(&self) -> f64 {
+        self.numerics.friction
+    }
+    fn resumable(&self) -> bool {
+        true
+    }
+}
+
 /// Pushes the indenter from its current position by `delta_max` with the scenario's speed
 /// and acceleration, starting now. Writes `force.csv` (one row per `record_interval` of δ:
 /// the mean forces over that interval), `poses_delta_XXXmm.json` at the field δ, VTK
-/// snapshots, and checkpoints.
-pub fn punch(
-    w: &mut World,
+/// snapshots, and checkpoints (if the engine can).
+pub fn punch<E: PunchEngine>(
+    e: &mut E,
     p: &PunchSettings,
     dir: &Path,
     ctl: &Control,
@@ -413,6 +458,7 @@ pub fn punch(
 ) -> Result<PunchOutcome, PhaseError> {
     std::fs::create_dir_all(dir).map_err(io)?;
     let wall = Instant::now();
+    let w = e.scene();
     let k = w
         .boundaries
         .iter()
@@ -433,8 +479,9 @@ pub fn punch(
     let (steps_before, wall_before) = resume.map_or((0, 0.0), |p| (p.steps_before, p.wall_before_s));
     if resume.is_none() {
         if let Some(mu) = p.friction {
-            w.numerics.friction = mu;
+            e.set_friction(mu);
         }
+        let w = e.scene_mut();
         w.drag = None;
         if let BoundaryKind::Indenter { motion, .. } = &mut w.boundaries[k].kind {
             motion.start_time = start_time;
@@ -455,25 +502,27 @@ pub fn punch(
     let n_records = (p.delta_max / p.record_interval).round() as usize;
     let pb = bar(ctl.progress, (p.delta_max * 1000.0).round() as u64, "mm", "punch");
     let mut last_ckpt = Instant::now();
-    let step0 = w.step_count;
+    let step0 = e.scene().step_count;
     if resume.is_none() {
-        write_vtk_mesh(&dir.join("punch_000mm.vtk"), w).map_err(io)?;
+        write_vtk_mesh(&dir.join("punch_000mm.vtk"), e.scene()).map_err(io)?;
         acc.snapshots.push(("punch_000mm.vtk".into(), 0.0));
         acc.next_snapshot = 1;
     }
     while acc.next_record < n_records {
-        if let Err(e) = w.step() {
+        if let Err(err) = e.advance() {
             csv.flush().map_err(io)?;
             pb.abandon();
             return Err(PhaseError::Unstable {
-                source: e,
+                source: err,
                 dir: dir.to_path_buf(),
             });
         }
-        acc.sum_indenter += w.boundary_force[k].y;
-        acc.sum_sheet += sheet.map_or(0.0, |s| w.boundary_force[s].y);
-        acc.sum_walls += walls.iter().map(|&i| w.boundary_force[i].norm()).sum::<f64>();
+        let f_indenter = e.boundary_force(k);
+        acc.sum_indenter += f_indenter.y;
+        acc.sum_sheet += sheet.map_or(0.0, |s| e.boundary_force(s).y);
+        acc.sum_walls += walls.iter().map(|&i| e.boundary_force(i).norm()).sum::<f64>();
         acc.samples += 1;
+        let w = e.scene();
         let delta = delta_of(w);
         let threshold = (acc.next_record + 1) as f64 * p.record_interval;
         if delta >= threshold - 1e-12 {
@@ -495,7 +544,7 @@ pub fn punch(
             acc.samples = 0;
             acc.next_record += 1;
             pb.set_position((threshold * 1000.0).round() as u64);
-            pb.set_message(format!("F = {:.1} kN", w.boundary_force[k].y / 1e3));
+            pb.set_message(format!("F = {:.1} kN", f_indenter.y / 1e3));
         }
         if p.snapshot_interval > 0.0 && delta >= acc.next_snapshot as f64 * p.snapshot_interval - 1e-12 {
             let name = format!(
@@ -528,10 +577,20 @@ pub fn punch(
             steps_before: steps_before + w.step_count - step0,
             wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
         };
-        checkpoint_or_stop(w, dir, &mut csv, &csv_path, progress, ctl, &mut last_ckpt, &pb)?;
+        if e.resumable() {
+            checkpoint_or_stop(w, dir, &mut csv, &csv_path, progress, ctl, &mut last_ckpt, &pb)?;
+        } else if ctl.interrupt.load(Ordering::Relaxed) {
+            csv.flush().map_err(io)?;
+            pb.abandon();
+            return Err(PhaseError::Stopped {
+                time: w.time,
+                dir: dir.to_path_buf(),
+            });
+        }
     }
     pb.finish_and_clear();
     csv.flush().map_err(io)?;
+    let w = e.scene();
     let series: Vec<String> = acc
         .snapshots
         .iter()
@@ -550,6 +609,6 @@ pub fn punch(
         start_time,
         steps: steps_before + w.step_count - step0,
         wall_time_s: wall_before + wall.elapsed().as_secs_f64(),
-        friction: w.numerics.friction,
+        friction: e.friction(),
     })
 }

@@ -42,8 +42,13 @@ pub struct Summary {
     /// The scenario file the run was made from, verbatim (every input and its comment).
     pub inputs: String,
     pub seed: Option<u64>,
+    /// The engine of the punch: "native" or "rapier".
+    pub engine: String,
+    /// rapier's numerics, for a rapier punch.
+    pub rapier: Option<crate::crosscheck::RapierSettings>,
     pub blocks: usize,
     pub tetrahedra: usize,
+    /// Time step of the punch (s): the native one, or rapier's.
     pub dt_s: f64,
     pub penalty_n_m2: f64,
     pub damping_n_s_m3: f64,
@@ -267,7 +272,8 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         });
     }
     let title = format!(
-        "Indenter force, μ = {}",
+        "Indenter force ({} engine), μ = {}",
+        record.engine.as_deref().unwrap_or("native"),
         record.punch.as_ref().map_or(f64::NAN, |p| p.friction)
     );
     std::fs::write(
@@ -347,7 +353,9 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             .iter()
             .map(|&s| rubble.shapes[s as usize].tets.len())
             .sum(),
-        dt_s: rubble.numerics.dt,
+        engine: record.engine.clone().unwrap_or_else(|| "native".into()),
+        rapier: record.rapier,
+        dt_s: record.rapier.map_or(rubble.numerics.dt, |r| r.dt),
         penalty_n_m2: rubble.numerics.penalty,
         damping_n_s_m3: rubble.numerics.damping,
         friction: record.punch.as_ref().map_or(rubble.numerics.friction, |p| p.friction),

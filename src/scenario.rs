@@ -60,6 +60,9 @@ pub struct Scenario {
     /// Punch the rubble with the indenter after generation.
     #[serde(default)]
     pub punch: Option<PunchSection>,
+    /// Numerics of the rapier cross-check model (`keelsim punch --engine rapier`); ignored by the native engine.
+    #[serde(default)]
+    pub rapier: Option<RapierSection>,
 }
 
 /// `[rubble]`: how the keel is generated.
@@ -131,6 +134,29 @@ pub struct PunchSection {
     pub field_deltas_m: Option<Vec<f64>>,
     /// Failure angles α (degrees) for the buoyancy of a rubble cone F_α. Default [0, 15, 30].
     pub cone_angles_deg: Option<Vec<f64>>,
+}
+
+/// `[rapier]`: numerics of the rapier cross-check (`keelsim punch --engine rapier`). The defaults come
+/// from the convergence check in `validation/crosscheck.md`.
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RapierSection {
+    /// Time step (s). Default `crosscheck::RapierSettings::default().dt`.
+    pub dt_s: Option<f64>,
+    /// Solver substeps per step (rapier's `num_solver_iterations`).
+    pub substeps: Option<usize>,
+    /// Contact softness: natural frequency (Hz) and damping ratio of rapier's soft contact
+    /// constraint (how far contacts sink in under load).
+    pub contact_natural_frequency_hz: Option<f64>,
+    pub contact_damping_ratio: Option<f64>,
+    /// "coulomb" (one friction cone per contact point) or "simplified" (rapier's default,
+    /// one per group of 4 points plus a twist constraint).
+    pub friction_model: Option<String>,
+    /// Reuse contacts of pairs that moved less than rapier's recycle distance (a speed-up
+    /// that leaves contact points stale by up to 0.05 m).
+    pub contact_recycling: Option<bool>,
+    /// Settling of the saved rubble on rapier's contacts before the punch (s).
+    pub settle_s: Option<f64>,
 }
 
 /// How long to run and what to write.
@@ -813,6 +839,44 @@ impl Scenario {
             field_deltas,
             cone_angles_deg,
         }))
+    }
+
+    /// The rapier cross-check's numerics (`[rapier]`, every key optional).
+    pub fn rapier_settings(&self, file: &str) -> Result<crate::crosscheck::RapierSettings, ScenarioError> {
+        let c = Ctx { file };
+        let d = crate::crosscheck::RapierSettings::default();
+        let Some(r) = &self.rapier else { return Ok(d) };
+        let substeps = r.substeps.unwrap_or(d.substeps);
+        if !(1..=1000).contains(&substeps) {
+            return Err(c.err("rapier.substeps", substeps, "must be an integer in [1, 1000]"));
+        }
+        let friction_model = match r.friction_model.as_deref() {
+            None => d.friction_model,
+            Some("coulomb") => crate::crosscheck::FrictionModel::Coulomb,
+            Some("simplified") => crate::crosscheck::FrictionModel::Simplified,
+            Some(other) => {
+                return Err(c.err(
+                    "rapier.friction_model",
+                    format!("\"{other}\""),
+                    "\"coulomb\" or \"simplified\"",
+                ))
+            }
+        };
+        Ok(crate::crosscheck::RapierSettings {
+            dt: c.positive("rapier.dt_s", r.dt_s.unwrap_or(d.dt))?,
+            substeps,
+            contact_natural_frequency: c.positive(
+                "rapier.contact_natural_frequency_hz",
+                r.contact_natural_frequency_hz.unwrap_or(d.contact_natural_frequency),
+            )?,
+            contact_damping_ratio: c.positive(
+                "rapier.contact_damping_ratio",
+                r.contact_damping_ratio.unwrap_or(d.contact_damping_ratio),
+            )?,
+            friction_model,
+            contact_recycling: r.contact_recycling.unwrap_or(d.contact_recycling),
+            settle: c.non_negative("rapier.settle_s", r.settle_s.unwrap_or(d.settle))?,
+        })
     }
 
     /// Builds the world and the run settings; `file` names the scenario in errors.

@@ -57,13 +57,14 @@ pub enum SetupError {
 
 /// A run that went unstable: what was seen, and where.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("the run became unstable at t = {time:.6} s (step {step}): block {block} {what}. Records written up to this point are kept. Lower numerics.dt_s (critical estimate {dt_estimate:.3e} s), or raise numerics.damping_n_s_m3.")]
+#[error("the run became unstable at t = {time:.6} s (step {step}): block {block} {what}. Records written up to this point are kept. {remedy}")]
 pub struct Instability {
     pub time: f64,
     pub step: u64,
     pub block: usize,
     pub what: String,
-    pub dt_estimate: f64,
+    /// What to change (names the scenario keys).
+    pub remedy: String,
 }
 
 /// Wall time spent in each stage since the world was made.
@@ -466,7 +467,10 @@ impl World {
                     step: self.step_count,
                     block: j,
                     what,
-                    dt_estimate: self.critical_step.as_ref().map_or(f64::NAN, |c| c.dt),
+                    remedy: format!(
+                        "Lower numerics.dt_s (critical estimate {:.3e} s), or raise numerics.damping_n_s_m3.",
+                        self.critical_step.as_ref().map_or(f64::NAN, |c| c.dt)
+                    ),
                 });
             }
         }
@@ -529,6 +533,19 @@ impl World {
             &self.radius,
             &self.aabbs,
         );
+    }
+
+    /// Places every block at the given pose (centroid, principal-frame orientation) and
+    /// recomputes the world vertices, leaving velocities, forces and the neighbour list alone:
+    /// for a model that moves the blocks itself (the rapier cross-check) and uses this world
+    /// to describe them.
+    pub fn place_blocks(&mut self, poses: impl Iterator<Item = (Vector3<f64>, UnitQuaternion<f64>)>) {
+        for (j, (c, q)) in poses.enumerate() {
+            self.bodies.position[j] = c;
+            self.bodies.rotation[j] = *q.to_rotation_matrix().matrix();
+            self.bodies.orientation[j] = q;
+        }
+        self.update_geometry();
     }
 
     /// Re-evaluates the forces of the current state (after the state was edited by hand).

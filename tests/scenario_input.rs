@@ -144,3 +144,26 @@ position_m = [0.0, 0.195, 0.0]
     assert!(csv.lines().skip(1).all(|l| l.split(',').all(|v| !v.contains("NaN"))));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn bad_rapier_numerics_name_the_key_and_what_is_allowed() {
+    let err = |extra: &str| {
+        let text = format!("{GOOD}\n[rapier]\n{extra}\n");
+        Scenario::parse(&text, "case.toml")
+            .unwrap()
+            .rapier_settings("case.toml")
+            .unwrap_err()
+            .to_string()
+    };
+    let e = err("friction_model = \"exact\"");
+    assert!(e.contains("rapier.friction_model") && e.contains("\"coulomb\""), "{e}");
+    let e = err("substeps = 0");
+    assert!(e.contains("rapier.substeps") && e.contains("[1, 1000]"), "{e}");
+    let e = err("dt_s = -1e-3");
+    assert!(e.contains("rapier.dt_s") && e.contains("-0.001"), "{e}");
+    let ok = Scenario::parse(&format!("{GOOD}\n[rapier]\nsubsteps = 3\n"), "case.toml")
+        .unwrap()
+        .rapier_settings("case.toml")
+        .unwrap();
+    assert_eq!(ok.substeps, 3);
+}

@@ -1,0 +1,405 @@
+//! Ensembles of punch-through runs (`keelsim sweep MANIFEST`): rubbles × μ × engine × variant,
+//! each rubble generated once and punched with every μ (as the reference did), finished cases
+//! kept (a rerun only runs what is missing, and resumes what was interrupted), one results
+//! table (`<name>_results.csv` beside the manifest) and, by the manifest's `report`, a report.
+//!
+//! A manifest (TOML, paths relative to it):
+//! ```toml
+//! name = "crosscheck"
+//! report = "crosscheck"          # "crosscheck", or "none" for results.csv only
+//! frictions = [0.1, 0.3, 0.6]
+//! engines = ["native", "rapier"]
+//!
+//! [[rubbles]]
+//! name = "keel_1p2m"
+//! scenario = "../scenarios/quick.toml"
+//! rubble = "quick_case/rubble.json"      # optional: punch this saved rubble instead of generating
+//! overrides = { rubble = { seed = 2 } }   # optional: scenario keys replaced for this rubble
+//!
+//! [[variants]]                            # optional; without any, one variant "base"
+//! name = "dt_half"
+//! engines = ["rapier"]                    # optional restrictions of the variant
+//! frictions = [0.3]
+//! rubbles = ["keel_1p2m"]
+//! overrides = { rapier = { dt_s = 1.0e-3, substeps = 16 } }
+//! ```
+//! Run folders: `<manifest dir>/runs/<rubble>/generate` and
+//! `<manifest dir>/runs/<rubble>/<engine>-<variant>-mu<μ>`.
+
+pub mod crosscheck_report;
+
+use crate::experiment::{self, Plan};
+use crate::punch::Control;
+use crate::report::Summary;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A manifest as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    pub name: String,
+    /// "crosscheck" or "none".
+    #[serde(default = "default_report")]
+    pub report: String,
+    pub frictions: Vec<f64>,
+    #[serde(default = "default_engines")]
+    pub engines: Vec<String>,
+    pub rubbles: Vec<RubbleEntry>,
+    #[serde(default)]
+    pub variants: Vec<Variant>,
+}
+
+fn default_report() -> String {
+    "none".into()
+}
+fn default_engines() -> Vec<String> {
+    vec!["native".into()]
+}
+
+/// One rubble of the ensemble.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RubbleEntry {
+    pub name: String,
+    /// The scenario (with [rubble] and [punch]).
+    pub scenario: PathBuf,
+    /// A saved rubble to punch instead of generating one.
+    pub rubble: Option<PathBuf>,
+    /// Scenario keys replaced for this rubble (a TOML table merged into the scenario).
+    #[serde(default)]
+    pub overrides: Option<toml::Table>,
+}
+
+/// One numerical variant of the punches.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    pub name: String,
+    pub engines: Option<Vec<String>>,
+    pub frictions: Option<Vec<f64>>,
+    pub rubbles: Option<Vec<String>>,
+    #[serde(default)]
+    pub overrides: Option<toml::Table>,
+}
+
+/// One punch of the ensemble.
+#[derive(Debug, Clone)]
+pub struct Case {
+    pub rubble: String,
+    pub engine: String,
+    pub variant: String,
+    pub friction: f64,
+    pub dir: PathBuf,
+}
+
+/// A finished case and its summary.
+#[derive(Debug, Clone)]
+pub struct Finished {
+    pub case: Case,
+    pub summary: Summary,
+}
+
+fn merge(into: &mut toml::Table, from: &toml::Table) {
+    for (k, v) in from {
+        match (into.get_mut(k), v) {
+            (Some(toml::Value::Table(a)), toml::Value::Table(b)) => merge(a, b),
+            _ => {
+                into.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// The scenario text with the override tables merged in (the text itself if there are none).
+pub fn apply_overrides(text: &str, file: &str, overrides: &[&toml::Table]) -> Result<String, String> {
+    if overrides.iter().all(|o| o.is_empty()) {
+        return Ok(text.to_string());
+    }
+    let mut t: toml::Table = toml::from_str(text).map_err(|e| format!("{file}: {e}"))?;
+    for o in overrides {
+        merge(&mut t, o);
+    }
+    Ok(format!(
+        "# {file} with the sweep's overrides {}\n{}",
+        overrides
+            .iter()
+            .filter(|o| !o.is_empty())
+            .map(|o| toml::to_string(o).unwrap_or_default().replace('\n', " "))
+            .collect::<Vec<_>>()
+            .join("; "),
+        toml::to_string(&t).map_err(|e| e.to_string())?
+    ))
+}
+
+fn mu_tag(mu: f64) -> String {
+    format!("mu{:.2}", mu).replace('.', "p")
+}
+
+impl Manifest {
+    /// Reads and checks a manifest; errors name the file, the key and the value.
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        let m: Manifest = toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let f = path.display();
+        if !["crosscheck", "none"].contains(&m.report.as_str()) {
+            return Err(format!("{f}: report = \"{}\": allowed are \"crosscheck\" and \"none\"", m.report));
+        }
+        for e in m.engines.iter().chain(m.variants.iter().flat_map(|v| v.engines.iter().flatten())) {
+            if e != "native" && e != "rapier" {
+                return Err(format!("{f}: engine \"{e}\": allowed are \"native\" and \"rapier\""));
+            }
+        }
+        for mu in m.frictions.iter().chain(m.variants.iter().flat_map(|v| v.frictions.iter().flatten())) {
+            if !(mu.is_finite() && (0.0..=2.0).contains(mu)) {
+                return Err(format!("{f}: friction {mu}: must be in [0, 2]"));
+            }
+        }
+        if m.rubbles.is_empty() || m.frictions.is_empty() {
+            return Err(format!("{f}: needs at least one [[rubbles]] entry and one value in frictions"));
+        }
+        let mut names: Vec<&str> = m.rubbles.iter().map(|r| r.name.as_str()).collect();
+        names.sort();
+        if names.windows(2).any(|w| w[0] == w[1]) {
+            return Err(format!("{f}: [[rubbles]] names must be distinct"));
+        }
+        for v in &m.variants {
+            for r in v.rubbles.iter().flatten() {
+                if !names.contains(&r.as_str()) {
+                    return Err(format!("{f}: variant {}: rubbles: no rubble named \"{r}\"", v.name));
+                }
+            }
+        }
+        Ok(m)
+    }
+
+    fn variants(&self) -> Vec<Variant> {
+        if self.variants.is_empty() {
+            vec![Variant {
+                name: "base".into(),
+                engines: None,
+                frictions: None,
+                rubbles: None,
+                overrides: None,
+            }]
+        } else {
+            self.variants.clone()
+        }
+    }
+
+    /// Every punch of the ensemble, in a fixed order (rubble, variant, engine, μ).
+    pub fn cases(&self, root: &Path) -> Vec<Case> {
+        let mut out = Vec::new();
+        for r in &self.rubbles {
+            for v in self.variants() {
+                if v.rubbles.as_ref().is_some_and(|rs| !rs.contains(&r.name)) {
+                    continue;
+                }
+                for e in v.engines.as_ref().unwrap_or(&self.engines) {
+                    for &mu in v.frictions.as_ref().unwrap_or(&self.frictions) {
+                        out.push(Case {
+                            rubble: r.name.clone(),
+                            engine: e.clone(),
+                            variant: v.name.clone(),
+                            friction: mu,
+                            dir: root.join("runs").join(&r.name).join(format!("{e}-{}-{}", v.name, mu_tag(mu))),
+                        });
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Progress messages of a sweep go to stderr.
+fn say(msg: &str) {
+    eprintln!("keelsim sweep: {msg}");
+}
+
+/// The saved rubble of entry `r`: the given one, or one generated (once) in its run folder.
+fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result<(PathBuf, String), String> {
+    let scen = base.join(&r.scenario);
+    let raw = std::fs::read_to_string(&scen).map_err(|e| format!("{}: cannot read: {e}", scen.display()))?;
+    let empty = toml::Table::new();
+    let text = apply_overrides(&raw, &scen.display().to_string(), &[r.overrides.as_ref().unwrap_or(&empty)])?;
+    if let Some(p) = &r.rubble {
+        return Ok((base.join(p), text));
+    }
+    let dir = root.join("runs").join(&r.name).join("generate");
+    let path = dir.join("rubble.json");
+    if path.exists() {
+        return Ok((path, text));
+    }
+    let rec = if dir.join("checkpoint.json").exists() {
+        say(&format!("{}: resuming the generation in {}", r.name, dir.display()));
+        experiment::resume(&dir, ctl)
+    } else {
+        say(&format!("{}: generating the rubble in {}", r.name, dir.display()));
+        experiment::start(&text, &scen.display().to_string(), Plan::Generate, &dir, ctl)
+    }
+    .map_err(|e| e.to_string())?;
+    if let Some(g) = rec.generation {
+        say(&format!(
+            "{}: generated in {:.0} s wall ({:.1} s simulated, settled: {})",
+            r.name, g.wall_time_s, g.simulated_time, g.settled
+        ));
+    }
+    Ok((path, text))
+}
+
+/// Runs (or completes) the ensemble of `manifest_path`; returns every finished case.
+pub fn run(manifest_path: &Path, ctl: &Control) -> Result<Vec<Finished>, String> {
+    let m = Manifest::load(manifest_path)?;
+    let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let root = base.clone();
+    let cases = m.cases(&root);
+    say(&format!("{}: {} cases", m.name, cases.len()));
+    let variants = m.variants();
+    let mut finished = Vec::new();
+    for (i, c) in cases.iter().enumerate() {
+        let r = m.rubbles.iter().find(|r| r.name == c.rubble).expect("case of a listed rubble");
+        let (rubble, text) = rubble_of(r, &base, &root, ctl)?;
+        let done = c.dir.join("summary.json");
+        if !done.exists() {
+            let v = variants.iter().find(|v| v.name == c.variant).expect("case of a listed variant");
+            let empty = toml::Table::new();
+            let text = apply_overrides(&text, &format!("{} ({})", r.scenario.display(), r.name), &[v
+                .overrides
+                .as_ref()
+                .unwrap_or(&empty)])?;
+            let plan = match c.engine.as_str() {
+                "rapier" => Plan::Crosscheck {
+                    rubble: rubble.clone(),
+                    friction: Some(c.friction),
+                },
+                _ => Plan::Punch {
+                    rubble: rubble.clone(),
+                    friction: Some(c.friction),
+                },
+            };
+            say(&format!(
+                "case {}/{}: {} {} {} μ = {} → {}",
+                i + 1,
+                cases.len(),
+                c.rubble,
+                c.engine,
+                c.variant,
+                c.friction,
+                c.dir.display()
+            ));
+            let resumable = c.dir.join("checkpoint.json").exists() && c.engine == "native";
+            if resumable {
+                experiment::resume(&c.dir, ctl)
+            } else {
+                experiment::start(&text, &format!("{} ({})", r.scenario.display(), c.variant), plan, &c.dir, ctl)
+            }
+            .map_err(|e| format!("case {}: {e}", c.dir.display()))?;
+            crate::report::analyse(&c.dir).map_err(|e| format!("{}: {e}", c.dir.display()))?;
+        }
+        let summary: Summary = serde_json::from_str(&std::fs::read_to_string(&done).map_err(|e| e.to_string())?)
+            .map_err(|e| format!("{}: {e}", done.display()))?;
+        finished.push(Finished {
+            case: c.clone(),
+            summary,
+        });
+        write_results(&root.join(format!("{}_results.csv", m.name)), &finished)?;
+    }
+    if m.report == "crosscheck" {
+        crosscheck_report::write(&root, &m, &finished, &manifest_path.display().to_string())?;
+    }
+    Ok(finished)
+}
+
+/// Simulated duration of a punch (s).
+pub fn punch_simulated_s(s: &Summary) -> f64 {
+    s.punch.as_ref().map_or(0.0, |p| p.steps as f64 * s.dt_s)
+}
+
+/// `results.csv`: one row per finished case.
+pub fn write_results(path: &Path, rows: &[Finished]) -> Result<(), String> {
+    let mut w = csv::Writer::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    w.write_record([
+        "rubble",
+        "engine",
+        "variant",
+        "friction",
+        "blocks",
+        "dt_s",
+        "f_max_n",
+        "plateau_reached",
+        "h_m",
+        "h_delta0_m",
+        "porosity",
+        "tau_delta0_pa",
+        "punch_steps",
+        "punch_simulated_s",
+        "punch_wall_s",
+        "wall_s_per_simulated_s",
+    ])
+    .map_err(|e| e.to_string())?;
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+    for f in rows {
+        let s = &f.summary;
+        let (steps, wall) = s.punch.as_ref().map_or((0, 0.0), |p| (p.steps, p.wall_time_s));
+        let sim = punch_simulated_s(s);
+        w.write_record([
+            f.case.rubble.clone(),
+            f.case.engine.clone(),
+            f.case.variant.clone(),
+            f.case.friction.to_string(),
+            s.blocks.to_string(),
+            s.dt_s.to_string(),
+            opt(s.f_max_n),
+            s.plateau_reached.map_or(String::new(), |b| b.to_string()),
+            s.h_m.to_string(),
+            s.h_delta0_m.to_string(),
+            s.porosity.to_string(),
+            opt(s.tau_delta0_pa),
+            steps.to_string(),
+            sim.to_string(),
+            wall.to_string(),
+            if sim > 0.0 { (wall / sim).to_string() } else { String::new() },
+        ])
+        .map_err(|e| e.to_string())?;
+    }
+    w.flush().map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overrides_replace_nested_keys_and_keep_the_rest() {
+        let text = "name = \"a\"\n[rubble]\nseed = 1\nblocks = 10\n[punch]\nfriction = 0.3\n";
+        let o: toml::Table = toml::from_str("rubble = { seed = 2 }\nrapier = { substeps = 16 }").unwrap();
+        let t: toml::Table = toml::from_str(&apply_overrides(text, "a.toml", &[&o]).unwrap()).unwrap();
+        assert_eq!(t["rubble"]["seed"].as_integer(), Some(2));
+        assert_eq!(t["rubble"]["blocks"].as_integer(), Some(10));
+        assert_eq!(t["punch"]["friction"].as_float(), Some(0.3));
+        assert_eq!(t["rapier"]["substeps"].as_integer(), Some(16));
+        assert_eq!(apply_overrides(text, "a.toml", &[&toml::Table::new()]).unwrap(), text);
+    }
+
+    #[test]
+    fn a_bad_manifest_is_refused_naming_the_file_and_the_value() {
+        let dir = std::env::temp_dir().join(format!("keelsim_manifest_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("m.toml");
+        let base = "name = \"m\"\nfrictions = [0.3]\n[[rubbles]]\nname = \"r\"\nscenario = \"s.toml\"\n";
+        for (extra, want) in [
+            ("engines = [\"bullet\"]\n", "engine \"bullet\""),
+            ("report = \"table9\"\n", "report = \"table9\""),
+        ] {
+            std::fs::write(&p, format!("{extra}{base}")).unwrap();
+            let e = Manifest::load(&p).unwrap_err();
+            assert!(e.contains("m.toml") && e.contains(want), "{e}");
+        }
+        std::fs::write(&p, base.replace("[0.3]", "[3.0]")).unwrap();
+        assert!(Manifest::load(&p).unwrap_err().contains("friction 3"));
+        std::fs::write(&p, format!("{base}[[variants]]\nname = \"v\"\nrubbles = [\"nope\"]\n")).unwrap();
+        assert!(Manifest::load(&p).unwrap_err().contains("no rubble named \"nope\""));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
