@@ -21,6 +21,7 @@ pub mod crosscheck;
 pub mod contact;
 pub mod dynamics;
 pub mod experiment;
+pub mod extremes;
 pub mod geometry;
 pub mod output;
 pub mod punch;

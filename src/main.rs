@@ -82,6 +82,12 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Measure stability at the corners of the parameter ranges (SPEC §3) and write
+    /// stability.md and stability.csv into OUT.
+    Stability {
+        #[arg(long, short, default_value = "validation")]
+        out: PathBuf,
+    },
     /// (Re)write the report of a finished punch run folder: summary.json, CSVs, SVGs.
     Analyse { dir: PathBuf },
     /// Continue an interrupted run from DIR/checkpoint.json.
@@ -214,6 +220,25 @@ fn run(cmd: Command) -> anyhow::Result<()> {
         Command::Sweep { manifest, quiet } => {
             let done = keelsim::sweep::run(&manifest, &control(quiet)).map_err(|e| anyhow::anyhow!(e))?;
             eprintln!("keelsim sweep: {} cases finished", done.len());
+            Ok(())
+        }
+        Command::Stability { out } => {
+            let mut limits = Vec::new();
+            for c in keelsim::extremes::corners() {
+                let l = keelsim::extremes::measure(&c)?;
+                eprintln!(
+                    "keelsim stability: {}: estimate {:.3e} s, stable up to {} × ({} runs)",
+                    c.name,
+                    l.estimate,
+                    l.stable_factor(),
+                    l.runs.len()
+                );
+                limits.push(l);
+            }
+            std::fs::create_dir_all(&out)?;
+            keelsim::extremes::write_report(&out, &limits, &format!("keelsim stability --out {}", out.display()))
+                .map_err(|e| anyhow::anyhow!(e))?;
+            eprintln!("keelsim stability: wrote {}", out.join("stability.md").display());
             Ok(())
         }
         Command::Analyse { dir } => {
