@@ -79,6 +79,9 @@ enum Command {
     /// beside the manifest.
     Sweep {
         manifest: PathBuf,
+        /// Run nothing: rewrite the results table and the report from the finished cases.
+        #[arg(long)]
+        report_only: bool,
         #[arg(long)]
         quiet: bool,
     },
@@ -217,8 +220,13 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             report(&rec, &out);
             Ok(())
         }
-        Command::Sweep { manifest, quiet } => {
-            let done = keelsim::sweep::run(&manifest, &control(quiet)).map_err(|e| anyhow::anyhow!(e))?;
+        Command::Sweep {
+            manifest,
+            report_only,
+            quiet,
+        } => {
+            let done =
+                keelsim::sweep::run(&manifest, &control(quiet), !report_only).map_err(|e| anyhow::anyhow!(e))?;
             eprintln!("keelsim sweep: {} cases finished", done.len());
             Ok(())
         }

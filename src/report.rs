@@ -42,9 +42,12 @@ pub struct Summary {
     /// The scenario file the run was made from, verbatim (every input and its comment).
     pub inputs: String,
     pub seed: Option<u64>,
-    /// The engine of the punch: "native" or "rapier".
+    /// The engine of the punch: "native" or "rapier" (summaries written before the rapier
+    /// cross-check existed are native).
+    #[serde(default = "native")]
     pub engine: String,
     /// rapier's numerics, for a rapier punch.
+    #[serde(default)]
     pub rapier: Option<crate::crosscheck::RapierSettings>,
     pub blocks: usize,
     pub tetrahedra: usize,
@@ -73,6 +76,10 @@ pub struct Summary {
     /// (α in degrees, F_α in N).
     pub cone_buoyancy_n: Vec<(f64, f64)>,
     pub at_delta: Vec<AtDelta>,
+}
+
+fn native() -> String {
+    "native".into()
 }
 
 fn err(e: impl std::fmt::Display) -> String {
@@ -263,12 +270,14 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             .map(|(a, b)| (a * 1000.0, b / 1000.0))
             .collect(),
         dashed: false,
+        markers: false,
     }];
     if let Some(p) = plat {
         series.push(Series {
             name: format!("F_MAX = {:.1} kN", p.f_max / 1000.0),
             points: vec![(p.start * 1000.0, p.f_max / 1000.0), (p.end * 1000.0, p.f_max / 1000.0)],
             dashed: true,
+            markers: false,
         });
     }
     let title = format!(
@@ -287,6 +296,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             name: format!("δ = {} mm", (fd * 1000.0).round()),
             points: p.r.iter().zip(&p.v_b).map(|(r, v)| (*r, v * 1000.0)).collect(),
             dashed: false,
+            markers: false,
         })
         .collect();
     std::fs::write(
@@ -308,6 +318,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
                 name: "α_t".into(),
                 points: fa_pts,
                 dashed: false,
+                markers: false,
             }],
             true,
         ),
@@ -322,11 +333,13 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             name: "sheet".into(),
             points: vec![(-pool / 2.0, sheet_y), (-r, sheet_y)],
             dashed: false,
+            markers: false,
         },
         Series {
             name: "indenter".into(),
             points: vec![(-r, sheet_y + 0.3), (-r, -delta0), (r, -delta0), (r, sheet_y + 0.3)],
             dashed: false,
+            markers: false,
         },
     ];
     std::fs::write(

@@ -18,6 +18,8 @@ pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
     pub dashed: bool,
+    /// Draw the points as markers instead of joining them.
+    pub markers: bool,
 }
 
 fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
@@ -181,9 +183,11 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_f
             .map(|p| format!("{:.2},{:.2}", f.px(p.0), f.py(p.1)))
             .collect();
         let dash = if s.dashed { r#" stroke-dasharray="6,4""# } else { "" };
-        if pts.len() == 1 {
-            let (x, y) = (f.px(s.points[0].0), f.py(s.points[0].1));
-            let _ = writeln!(o, r#"<circle cx="{x}" cy="{y}" r="3" fill="{c}"/>"#);
+        if pts.len() == 1 || s.markers {
+            for p in s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
+                let (x, y) = (f.px(p.0), f.py(p.1));
+                let _ = writeln!(o, r#"<circle cx="{x:.2}" cy="{y:.2}" r="3.5" fill="{c}"/>"#);
+            }
         } else {
             let _ = writeln!(
                 o,
@@ -366,6 +370,7 @@ mod tests {
                 name: "a<b".into(),
                 points: vec![(0.0, 1.0), (1.0, 2.0)],
                 dashed: false,
+                markers: false,
             }],
             true,
         );

@@ -1,5 +1,6 @@
 //! The rapier cross-check model: forces read from the solver's impulses balance the loads,
-//! and the whole cross-check (generation, both engines, the report) runs on a tiny scene.
+//! and the whole cross-check (generation, both engines, the report) runs on a tiny scene; so
+//! does a reduced Table 2 ensemble (the machinery of `keelsim sweep`).
 
 mod common;
 
@@ -113,7 +114,7 @@ scenario = "tiny.toml"
 "#,
     )
     .unwrap();
-    let done = keelsim::sweep::run(&manifest, &Control::default()).unwrap();
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
     assert_eq!(done.len(), 2);
     for f in &done {
         let s = &f.summary;
@@ -140,7 +141,7 @@ scenario = "tiny.toml"
             .unwrap()
     };
     let before: Vec<_> = done.iter().map(stamp).collect();
-    let again = keelsim::sweep::run(&manifest, &Control::default()).unwrap();
+    let again = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
     assert_eq!(again.iter().map(stamp).collect::<Vec<_>>(), before);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -174,4 +175,45 @@ fn each_rapier_boundary_holds_a_floating_block() {
         println!("{name}: F / B − 1 = {:.2e}", f / load - 1.0);
         assert!((f / load - 1.0).abs() < 1e-3, "{name}: {f} N against {load} N");
     }
+}
+
+/// A reduced Table 2 ensemble: two tiny rubbles (seeds 5 and 6) × μ = 0.1, 0.3, native; the
+/// report gives each μ its mean over two runs with a finite confidence interval.
+#[test]
+fn table2_sweep_reports_means_over_a_tiny_ensemble() {
+    let dir = std::env::temp_dir().join(format!("keelsim_table2_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
+    let manifest = dir.join("t2.toml");
+    std::fs::write(
+        &manifest,
+        r#"
+name = "t2"
+report = "table2"
+frictions = [0.1, 0.3]
+[[rubbles]]
+name = "a"
+scenario = "tiny.toml"
+[[rubbles]]
+name = "b"
+scenario = "tiny.toml"
+overrides = { rubble = { seed = 6 } }
+"#,
+    )
+    .unwrap();
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
+    assert_eq!(done.len(), 4);
+    // Two different rubbles: the seed override took effect.
+    let h: Vec<f64> = done.iter().map(|f| f.summary.h_delta0_m).collect();
+    assert!(h[0] == h[1] && h[2] == h[3] && h[0] != h[2], "{h:?}");
+    let md = std::fs::read_to_string(dir.join("t2.md")).unwrap();
+    for mu in ["0.1", "0.3"] {
+        let row = md.lines().find(|l| l.starts_with(&format!("| {mu} | 2 |"))).unwrap_or_else(|| panic!("{md}"));
+        assert!(row.contains(" … "), "no confidence interval: {row}");
+    }
+    for p in ["t2_fmax_h.svg", "t2_tau_h.svg", "t2_tau_porosity.svg", "t2_results.csv"] {
+        assert!(dir.join(p).exists(), "{p}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -169,6 +169,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                         name: format!("{e}, μ = {mu}"),
                         points: smooth(&read_force(&f.case.dir), 5),
                         dashed: e == "rapier",
+                        markers: false,
                     });
                 }
             }

@@ -6,7 +6,7 @@
 //! A manifest (TOML, paths relative to it):
 //! ```toml
 //! name = "crosscheck"
-//! report = "crosscheck"          # "crosscheck", or "none" for results.csv only
+//! report = "crosscheck"          # "crosscheck", "table2", or "none" for results.csv only
 //! frictions = [0.1, 0.3, 0.6]
 //! engines = ["native", "rapier"]
 //!
@@ -15,6 +15,7 @@
 //! scenario = "../scenarios/quick.toml"
 //! rubble = "quick_case/rubble.json"      # optional: punch this saved rubble instead of generating
 //! overrides = { rubble = { seed = 2 } }   # optional: scenario keys replaced for this rubble
+//! existing_runs = { "0.3" = "runs/x" }    # optional: a native punch of this rubble already run
 //!
 //! [[variants]]                            # optional; without any, one variant "base"
 //! name = "dt_half"
@@ -27,6 +28,7 @@
 //! `<manifest dir>/runs/<rubble>/<engine>-<variant>-mu<μ>`.
 
 pub mod crosscheck_report;
+pub mod table2_report;
 
 use crate::experiment::{self, Plan};
 use crate::punch::Control;
@@ -39,7 +41,7 @@ use std::path::{Path, PathBuf};
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
     pub name: String,
-    /// "crosscheck" or "none".
+    /// "crosscheck", "table2" or "none".
     #[serde(default = "default_report")]
     pub report: String,
     pub frictions: Vec<f64>,
@@ -69,6 +71,10 @@ pub struct RubbleEntry {
     /// Scenario keys replaced for this rubble (a TOML table merged into the scenario).
     #[serde(default)]
     pub overrides: Option<toml::Table>,
+    /// Native punches of this rubble already run elsewhere, by μ (`{ "0.3" = "runs/x" }`):
+    /// the base native case of that μ is that folder instead of a new one.
+    #[serde(default)]
+    pub existing_runs: std::collections::BTreeMap<String, PathBuf>,
 }
 
 /// One numerical variant of the punches.
@@ -142,8 +148,11 @@ impl Manifest {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
         let m: Manifest = toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         let f = path.display();
-        if !["crosscheck", "none"].contains(&m.report.as_str()) {
-            return Err(format!("{f}: report = \"{}\": allowed are \"crosscheck\" and \"none\"", m.report));
+        if !["crosscheck", "table2", "none"].contains(&m.report.as_str()) {
+            return Err(format!(
+                "{f}: report = \"{}\": allowed are \"crosscheck\", \"table2\" and \"none\"",
+                m.report
+            ));
         }
         for e in m.engines.iter().chain(m.variants.iter().flat_map(|v| v.engines.iter().flatten())) {
             if e != "native" && e != "rapier" {
@@ -157,6 +166,13 @@ impl Manifest {
         }
         if m.rubbles.is_empty() || m.frictions.is_empty() {
             return Err(format!("{f}: needs at least one [[rubbles]] entry and one value in frictions"));
+        }
+        for r in &m.rubbles {
+            for k in r.existing_runs.keys() {
+                if k.parse::<f64>().is_err() {
+                    return Err(format!("{f}: rubble {}: existing_runs key \"{k}\" is not a friction", r.name));
+                }
+            }
         }
         let mut names: Vec<&str> = m.rubbles.iter().map(|r| r.name.as_str()).collect();
         names.sort();
@@ -197,12 +213,20 @@ impl Manifest {
                 }
                 for e in v.engines.as_ref().unwrap_or(&self.engines) {
                     for &mu in v.frictions.as_ref().unwrap_or(&self.frictions) {
+                        let existing = r
+                            .existing_runs
+                            .iter()
+                            .find(|(k, _)| k.parse::<f64>().ok() == Some(mu))
+                            .filter(|_| e == "native" && v.name == "base")
+                            .map(|(_, p)| root.join(p));
                         out.push(Case {
                             rubble: r.name.clone(),
                             engine: e.clone(),
                             variant: v.name.clone(),
                             friction: mu,
-                            dir: root.join("runs").join(&r.name).join(format!("{e}-{}-{}", v.name, mu_tag(mu))),
+                            dir: existing.unwrap_or_else(|| {
+                                root.join("runs").join(&r.name).join(format!("{e}-{}-{}", v.name, mu_tag(mu)))
+                            }),
                         });
                     }
                 }
@@ -248,20 +272,34 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
     Ok((path, text))
 }
 
-/// Runs (or completes) the ensemble of `manifest_path`; returns every finished case.
-pub fn run(manifest_path: &Path, ctl: &Control) -> Result<Vec<Finished>, String> {
+/// Runs (or completes) the ensemble of `manifest_path`; returns every finished case. The
+/// results table and the report are rewritten after every finished case. With
+/// `run_missing = false` nothing is run: the table and report of what is finished are written.
+pub fn run(manifest_path: &Path, ctl: &Control, run_missing: bool) -> Result<Vec<Finished>, String> {
     let m = Manifest::load(manifest_path)?;
     let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let root = base.clone();
     let cases = m.cases(&root);
     say(&format!("{}: {} cases", m.name, cases.len()));
     let variants = m.variants();
+    let command = manifest_path.display().to_string();
+    let write_all = |finished: &[Finished]| -> Result<(), String> {
+        write_results(&root.join(format!("{}_results.csv", m.name)), finished)?;
+        match m.report.as_str() {
+            "crosscheck" => crosscheck_report::write(&root, &m, finished, &command),
+            "table2" => table2_report::write(&root, &m, finished, &command),
+            _ => Ok(()),
+        }
+    };
     let mut finished = Vec::new();
     for (i, c) in cases.iter().enumerate() {
-        let r = m.rubbles.iter().find(|r| r.name == c.rubble).expect("case of a listed rubble");
-        let (rubble, text) = rubble_of(r, &base, &root, ctl)?;
         let done = c.dir.join("summary.json");
+        if !done.exists() && !run_missing {
+            continue;
+        }
+        let r = m.rubbles.iter().find(|r| r.name == c.rubble).expect("case of a listed rubble");
         if !done.exists() {
+            let (rubble, text) = rubble_of(r, &base, &root, ctl)?;
             let v = variants.iter().find(|v| v.name == c.variant).expect("case of a listed variant");
             let empty = toml::Table::new();
             let text = apply_overrides(&text, &format!("{} ({})", r.scenario.display(), r.name), &[v
@@ -303,11 +341,9 @@ pub fn run(manifest_path: &Path, ctl: &Control) -> Result<Vec<Finished>, String>
             case: c.clone(),
             summary,
         });
-        write_results(&root.join(format!("{}_results.csv", m.name)), &finished)?;
+        write_all(&finished)?;
     }
-    if m.report == "crosscheck" {
-        crosscheck_report::write(&root, &m, &finished, &manifest_path.display().to_string())?;
-    }
+    write_all(&finished)?;
     Ok(finished)
 }
 
