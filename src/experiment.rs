@@ -5,7 +5,7 @@
 use crate::checkpoint::SavedState;
 use crate::crosscheck::RapierScene;
 use crate::world::World;
-use crate::punch::{generate, punch, Control, GenerationOutcome, PhaseError, PhaseProgress, PunchOutcome};
+use crate::punch::{adopt_numerics, generate, punch, Control, GenerationOutcome, PhaseError, PhaseProgress, PunchOutcome};
 use crate::scenario::{LoadError, Scenario};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -184,7 +184,15 @@ fn continue_plan(
             let (mut world, resume_progress) = if in_phase("punch") {
                 (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
             } else {
-                (load()?, None)
+                let mut w = load()?;
+                let wanted = scenario.numerics(name).map_err(LoadError::from)?;
+                if adopt_numerics(&mut w, wanted, settings.resettle).map_err(other)? {
+                    eprintln!(
+                        "keelsim: the rubble was saved with other numerics; it re-settled for {} s with the scenario's (dt = {:e} s, s = {:e} N/m², c = {:e} N s/m³) before the punch",
+                        settings.resettle, w.numerics.dt, w.numerics.penalty, w.numerics.damping
+                    );
+                }
+                (w, None)
             };
             record.engine = Some("native".into());
             record.punch = Some(punch(&mut world, &settings, dir, ctl, resume_progress.as_ref())?);

@@ -55,6 +55,28 @@ pub struct PunchSettings {
     pub field_deltas: Vec<f64>,
     /// Cone angles α (deg) for F_α.
     pub cone_angles_deg: Vec<f64>,
+    /// Re-settling time when the punch's numerics differ from the rubble's (s).
+    pub resettle: f64,
+}
+
+/// Gives a saved rubble the punch scenario's numerics when they differ from those it was
+/// saved with (all but μ, which the punch sets, and the polygon count, which is fixed in the
+/// saved boundaries), then lets it re-settle for `seconds` with the indenter held, so that its
+/// contacts carry the new penalty before the punch. Returns whether anything changed.
+pub fn adopt_numerics(w: &mut World, wanted: Numerics, seconds: f64) -> Result<bool, String> {
+    let wanted = Numerics {
+        friction: w.numerics.friction,
+        polygon_sides: w.numerics.polygon_sides,
+        ..wanted
+    };
+    if wanted == w.numerics {
+        return Ok(false);
+    }
+    w.set_numerics(wanted).map_err(|e| format!("the punch's [numerics]: {e}"))?;
+    for _ in 0..(seconds / w.numerics.dt).round() as u64 {
+        w.step().map_err(|e| format!("re-settling with the punch's numerics: {e}"))?;
+    }
+    Ok(true)
 }
 
 /// Run control shared by the phases.
@@ -394,6 +416,9 @@ pub struct PunchOutcome {
     pub steps: u64,
     pub wall_time_s: f64,
     pub friction: f64,
+    /// The native numerics of the punch (absent in records written before it was kept).
+    #[serde(default)]
+    pub numerics: Option<Numerics>,
 }
 
 /// World vertices of every block.
@@ -610,5 +635,6 @@ pub fn punch<E: PunchEngine>(
         steps: steps_before + w.step_count - step0,
         wall_time_s: wall_before + wall.elapsed().as_secs_f64(),
         friction: e.friction(),
+        numerics: Some(w.numerics),
     })
 }

@@ -354,6 +354,11 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     )
     .map_err(err)?;
 
+    let punch_numerics = record
+        .punch
+        .as_ref()
+        .and_then(|p| p.numerics)
+        .unwrap_or(rubble.numerics);
     let summary = Summary {
         keelsim_version: env!("CARGO_PKG_VERSION").into(),
         scenario: sc.name.clone().unwrap_or_default(),
@@ -368,9 +373,9 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             .sum(),
         engine: record.engine.clone().unwrap_or_else(|| "native".into()),
         rapier: record.rapier,
-        dt_s: record.rapier.map_or(rubble.numerics.dt, |r| r.dt),
-        penalty_n_m2: rubble.numerics.penalty,
-        damping_n_s_m3: rubble.numerics.damping,
+        dt_s: record.rapier.map_or(punch_numerics.dt, |r| r.dt),
+        penalty_n_m2: punch_numerics.penalty,
+        damping_n_s_m3: punch_numerics.damping,
         friction: record.punch.as_ref().map_or(rubble.numerics.friction, |p| p.friction),
         indenter_diameter_m: d,
         indenter_speed_m_s: ind.speed_m_s.unwrap_or(0.0),

@@ -134,6 +134,10 @@ pub struct PunchSection {
     pub field_deltas_m: Option<Vec<f64>>,
     /// Failure angles α (degrees) for the buoyancy of a rubble cone F_α. Default [0, 15, 30].
     pub cone_angles_deg: Option<Vec<f64>>,
+    /// When a saved rubble is punched with `[numerics]` that differ from those it was saved
+    /// with (Δt, s, c, …: a speed–accuracy study), the rubble first re-settles with the new
+    /// numerics for this long, indenter held (s). Default 0.5.
+    pub resettle_s: Option<f64>,
 }
 
 /// `[rapier]`: numerics of the rapier cross-check (`keelsim punch --engine rapier`). The defaults come
@@ -838,6 +842,7 @@ impl Scenario {
             snapshot_interval: c.non_negative("punch.snapshot_interval_m", p.snapshot_interval_m.unwrap_or(0.1))?,
             field_deltas,
             cone_angles_deg,
+            resettle: c.non_negative("punch.resettle_s", p.resettle_s.unwrap_or(0.5))?,
         }))
     }
 

@@ -147,6 +147,13 @@ fn impossible_scenes_are_refused_before_any_step() {
     assert!(e.contains("pool"), "{e}");
 }
 
+/// Start time of the punch recorded in a run folder (s).
+fn rec_start(dir: &std::path::Path) -> f64 {
+    let rec: keelsim::experiment::ExperimentRecord =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("experiment.json")).unwrap()).unwrap();
+    rec.punch.unwrap().start_time
+}
+
 #[test]
 fn an_interrupted_punch_resumes_to_the_same_force_record() {
     let gen = tmp("tiny_gen_for_punch");
@@ -175,7 +182,24 @@ fn an_interrupted_punch_resumes_to_the_same_force_record() {
     );
     assert_eq!(a.lines().count(), 41);
     assert!(a == b, "force.csv differs after resume");
-    for d in [gen, straight, broken] {
+    let start = rec_start(&straight);
+
+    // The same rubble punched with other numerics (a speed–accuracy study): it re-settles
+    // with them for punch.resettle_s first, and the summary reports the numerics of the punch.
+    let other = TINY
+        .replace("dt_s = 2e-4", "dt_s = 1e-4\npenalty_n_m2 = 2e7")
+        .replace("[punch]", "[punch]\nresettle_s = 0.1");
+    let changed = tmp("tiny_punch_other_numerics");
+    let plan = Plan::Punch {
+        rubble: rubble.clone(),
+        friction: None,
+    };
+    experiment::start(&other, "tiny", plan, &changed, &Control::default()).unwrap();
+    let s = keelsim::report::analyse(&changed).unwrap();
+    assert_eq!((s.dt_s, s.penalty_n_m2), (1e-4, 2e7));
+    assert!((rec_start(&changed) - (start + 0.1)).abs() < 1e-9, "punch started after the re-settling");
+    assert_eq!(std::fs::read_to_string(changed.join("force.csv")).unwrap().lines().count(), 41);
+    for d in [gen, straight, broken, changed] {
         let _ = std::fs::remove_dir_all(&d);
     }
 }
