@@ -6,7 +6,8 @@
 //! A manifest (TOML, paths relative to it):
 //! ```toml
 //! name = "crosscheck"
-//! report = "crosscheck"          # "crosscheck", "table2", or "none" for results.csv only
+//! report = "crosscheck"          # "crosscheck", "table2", "tradeoff", or "none" (results only)
+//! reference_variant = "dt_half"   # tradeoff only: the variant errors are measured against
 //! frictions = [0.1, 0.3, 0.6]
 //! engines = ["native", "rapier"]
 //!
@@ -29,6 +30,7 @@
 
 pub mod crosscheck_report;
 pub mod table2_report;
+pub mod tradeoff_report;
 
 use crate::experiment::{self, Plan};
 use crate::punch::Control;
@@ -41,9 +43,11 @@ use std::path::{Path, PathBuf};
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
     pub name: String,
-    /// "crosscheck", "table2" or "none".
+    /// "crosscheck", "table2", "tradeoff" or "none".
     #[serde(default = "default_report")]
     pub report: String,
+    /// The most accurate variant, against which the tradeoff report measures errors.
+    pub reference_variant: Option<String>,
     pub frictions: Vec<f64>,
     #[serde(default = "default_engines")]
     pub engines: Vec<String>,
@@ -148,9 +152,9 @@ impl Manifest {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
         let m: Manifest = toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         let f = path.display();
-        if !["crosscheck", "table2", "none"].contains(&m.report.as_str()) {
+        if !["crosscheck", "table2", "tradeoff", "none"].contains(&m.report.as_str()) {
             return Err(format!(
-                "{f}: report = \"{}\": allowed are \"crosscheck\", \"table2\" and \"none\"",
+                "{f}: report = \"{}\": allowed are \"crosscheck\", \"table2\", \"tradeoff\" and \"none\"",
                 m.report
             ));
         }
@@ -288,6 +292,7 @@ pub fn run(manifest_path: &Path, ctl: &Control, run_missing: bool) -> Result<Vec
         match m.report.as_str() {
             "crosscheck" => crosscheck_report::write(&root, &m, finished, &command),
             "table2" => table2_report::write(&root, &m, finished, &command),
+            "tradeoff" => tradeoff_report::write(&root, &m, finished, &command),
             _ => Ok(()),
         }
     };
