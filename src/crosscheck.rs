@@ -195,7 +195,8 @@ impl RapierScene {
         for j in 0..w.bodies.len() {
             let b = &w.bodies;
             let sh = &w.shapes[b.shape[j] as usize];
-            let pose = rapier3d_f64::math::Pose::from_parts(to_parry(&b.position[j]), to_parry_rotation(&b.orientation[j]));
+            let pose =
+                rapier3d_f64::math::Pose::from_parts(to_parry(&b.position[j]), to_parry_rotation(&b.orientation[j]));
             let body = RigidBodyBuilder::dynamic()
                 .pose(pose)
                 .linvel(to_parry(&b.velocity[j]))
@@ -317,7 +318,9 @@ impl RapierScene {
         let mut f = Vector3::zeros();
         for &c in colliders {
             for pair in self.physics.narrow_phase.contact_pairs_with(c) {
-                let PairContacts::Rigid(rc) = &pair.contacts else { continue };
+                let PairContacts::Rigid(rc) = &pair.contacts else {
+                    continue;
+                };
                 // The manifold normal points from collider1 to collider2; normal × impulse acts
                 // on collider2.
                 let sign = if pair.collider2 == c { 1.0 } else { -1.0 };
@@ -360,7 +363,11 @@ impl RapierScene {
 }
 
 /// The rapier body and collider shapes of one boundary.
-fn boundary_shapes(b: &Boundary, half: f64, sheet_top: f64) -> Result<(RigidBodyBuilder, Vec<ColliderBuilder>), String> {
+fn boundary_shapes(
+    b: &Boundary,
+    half: f64,
+    sheet_top: f64,
+) -> Result<(RigidBodyBuilder, Vec<ColliderBuilder>), String> {
     Ok(match &b.kind {
         BoundaryKind::HalfSpace { plane } => {
             // rapier's half-space is the side opposite its outward normal, through its origin.
@@ -377,7 +384,10 @@ fn boundary_shapes(b: &Boundary, half: f64, sheet_top: f64) -> Result<(RigidBody
             } else {
                 let poly = polygon_of_planes(hole);
                 let n = poly.len() as f64;
-                let c = (poly.iter().map(|p| p.0).sum::<f64>() / n, poly.iter().map(|p| p.1).sum::<f64>() / n);
+                let c = (
+                    poly.iter().map(|p| p.0).sum::<f64>() / n,
+                    poly.iter().map(|p| p.1).sum::<f64>() / n,
+                );
                 square_minus_polygon(c, half, &poly)
             };
             let shapes = pieces
@@ -479,7 +489,9 @@ mod tests {
             let mut q = p.to_vec();
             q.sort_by(|a, b| (a.1 - c.1).atan2(a.0 - c.0).total_cmp(&(b.1 - c.1).atan2(b.0 - c.0)));
             let n = q.len();
-            0.5 * (0..n).map(|i| q[i].0 * q[(i + 1) % n].1 - q[(i + 1) % n].0 * q[i].1).sum::<f64>()
+            0.5 * (0..n)
+                .map(|i| q[i].0 * q[(i + 1) % n].1 - q[(i + 1) % n].0 * q[i].1)
+                .sum::<f64>()
         };
         for sides in [4, 7, 64] {
             let hole = polygon_of_planes(&prism_sides(0.3, -0.2, 1.0, sides));

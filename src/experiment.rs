@@ -4,9 +4,11 @@
 
 use crate::checkpoint::SavedState;
 use crate::crosscheck::RapierScene;
-use crate::world::World;
-use crate::punch::{adopt_numerics, generate, punch, Control, GenerationOutcome, PhaseError, PhaseProgress, PunchOutcome};
+use crate::punch::{
+    adopt_numerics, generate, punch, Control, GenerationOutcome, PhaseError, PhaseProgress, PunchOutcome,
+};
 use crate::scenario::{LoadError, Scenario};
+use crate::world::World;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -167,9 +169,8 @@ fn continue_plan(
         _ => rubble_path,
     };
     if record.punch.is_none() {
-        let load = || -> Result<World, ExperimentError> {
-            SavedState::load(&source).map_err(other)?.restore().map_err(other)
-        };
+        let load =
+            || -> Result<World, ExperimentError> { SavedState::load(&source).map_err(other)?.restore().map_err(other) };
         if let Plan::Crosscheck { .. } = plan {
             let rapier = scenario.rapier_settings(name).map_err(LoadError::from)?;
             record.engine = Some("rapier".into());

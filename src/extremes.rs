@@ -60,15 +60,52 @@ const REF: Corner = Corner {
 pub fn corners() -> Vec<Corner> {
     vec![
         REF,
-        Corner { name: "penalty 1e5", penalty: 1e5, ..REF },
-        Corner { name: "penalty 1e8", penalty: 1e8, ..REF },
-        Corner { name: "damping 0", damping: 0.0, ..REF },
-        Corner { name: "damping 8e4", damping: 8e4, ..REF },
-        Corner { name: "friction 0.05", friction: 0.05, ..REF },
-        Corner { name: "friction 0.6", friction: 0.6, ..REF },
-        Corner { name: "smallest blocks", block: [0.3, 0.2, 0.3], ..REF },
-        Corner { name: "elongated blocks", block: [1.5, 0.2, 0.3], ..REF },
-        Corner { name: "fastest indenter", indenter_speed: 0.05, duration: 2.5, ..REF },
+        Corner {
+            name: "penalty 1e5",
+            penalty: 1e5,
+            ..REF
+        },
+        Corner {
+            name: "penalty 1e8",
+            penalty: 1e8,
+            ..REF
+        },
+        Corner {
+            name: "damping 0",
+            damping: 0.0,
+            ..REF
+        },
+        Corner {
+            name: "damping 8e4",
+            damping: 8e4,
+            ..REF
+        },
+        Corner {
+            name: "friction 0.05",
+            friction: 0.05,
+            ..REF
+        },
+        Corner {
+            name: "friction 0.6",
+            friction: 0.6,
+            ..REF
+        },
+        Corner {
+            name: "smallest blocks",
+            block: [0.3, 0.2, 0.3],
+            ..REF
+        },
+        Corner {
+            name: "elongated blocks",
+            block: [1.5, 0.2, 0.3],
+            ..REF
+        },
+        Corner {
+            name: "fastest indenter",
+            indenter_speed: 0.05,
+            duration: 2.5,
+            ..REF
+        },
     ]
 }
 
@@ -174,7 +211,9 @@ pub fn run(c: &Corner, dt: f64) -> Result<Outcome, SetupError> {
             _ => 0.0,
         };
         w_ind += w.boundary_force[k].y * 0.5 * (speed + speed_after) * dt;
-        let w_b: f64 = (0..w.bodies.len()).map(|j| b[j] * (w.bodies.position[j].y - y0[j])).sum();
+        let w_b: f64 = (0..w.bodies.len())
+            .map(|j| b[j] * (w.bodies.position[j].y - y0[j]))
+            .sum();
         let ek = w.kinetic_energy();
         let input = (e0 + w_b + w_ind).max(0.0);
         max_ke = max_ke.max(ek);
@@ -280,7 +319,8 @@ pub fn write_report(dir: &std::path::Path, limits: &[Limit], command: &str) -> R
         "| corner | blocks | estimate Δt (s) | 1.01 × estimate refused | largest stable Δt tried | / estimate | next multiple |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
-    let mut csv = String::from("corner,blocks,estimate_s,factor,dt_s,stable,worst_energy_ratio,max_kinetic_energy_j,failure\n");
+    let mut csv =
+        String::from("corner,blocks,estimate_s,factor,dt_s,stable,worst_energy_ratio,max_kinetic_energy_j,failure\n");
     for l in limits {
         let f = l.stable_factor();
         let next = l

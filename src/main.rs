@@ -225,8 +225,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             report_only,
             quiet,
         } => {
-            let done =
-                keelsim::sweep::run(&manifest, &control(quiet), !report_only).map_err(|e| anyhow::anyhow!(e))?;
+            let done = keelsim::sweep::run(&manifest, &control(quiet), !report_only).map_err(|e| anyhow::anyhow!(e))?;
             eprintln!("keelsim sweep: {} cases finished", done.len());
             Ok(())
         }

@@ -8,8 +8,8 @@ use crate::output::write_vtk_mesh;
 use crate::scene::drag::WaterDrag;
 use crate::scene::BoundaryKind;
 use crate::world::{Instability, World};
-use nalgebra::Vector3;
 use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::fs::OpenOptions;
 use std::io::Write;
@@ -72,9 +72,11 @@ pub fn adopt_numerics(w: &mut World, wanted: Numerics, seconds: f64) -> Result<b
     if wanted == w.numerics {
         return Ok(false);
     }
-    w.set_numerics(wanted).map_err(|e| format!("the punch's [numerics]: {e}"))?;
+    w.set_numerics(wanted)
+        .map_err(|e| format!("the punch's [numerics]: {e}"))?;
     for _ in 0..(seconds / w.numerics.dt).round() as u64 {
-        w.step().map_err(|e| format!("re-settling with the punch's numerics: {e}"))?;
+        w.step()
+            .map_err(|e| format!("re-settling with the punch's numerics: {e}"))?;
     }
     Ok(true)
 }

@@ -29,7 +29,10 @@ fn smooth(p: &[(f64, f64)], n: usize) -> Vec<(f64, f64)> {
     p.chunks(n)
         .map(|c| {
             let k = c.len() as f64;
-            (c.iter().map(|x| x.0).sum::<f64>() / k, c.iter().map(|x| x.1).sum::<f64>() / k)
+            (
+                c.iter().map(|x| x.0).sum::<f64>() / k,
+                c.iter().map(|x| x.1).sum::<f64>() / k,
+            )
         })
         .collect()
 }
@@ -108,7 +111,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     }
     if !ratios.is_empty() {
         let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
-        let (lo, hi) = ratios.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &r| (a.0.min(r), a.1.max(r)));
+        let (lo, hi) = ratios
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &r| (a.0.min(r), a.1.max(r)));
         let _ = writeln!(
             md,
             "\nRatio rapier / native of F_MAX over the {} pairs: mean {:.2}, range {:.2}–{:.2}.\n",
@@ -127,12 +132,18 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     mus.sort_by(f64::total_cmp);
     for r in &m.rubbles {
         let t = |e: &str| {
-            let v: Option<Vec<f64>> = mus.iter().map(|&mu| find(&r.name, e, mu).and_then(|f| f.summary.f_max_n)).collect();
+            let v: Option<Vec<f64>> = mus
+                .iter()
+                .map(|&mu| find(&r.name, e, mu).and_then(|f| f.summary.f_max_n))
+                .collect();
             v.map_or("–", |v| trend(&v))
         };
         let _ = writeln!(md, "| {} | {} | {} |", r.name, t("native"), t("rapier"));
     }
-    let _ = writeln!(md, "\nF_MAX as the keel deepens (rubbles ordered by their native h_δ0), for each μ:\n");
+    let _ = writeln!(
+        md,
+        "\nF_MAX as the keel deepens (rubbles ordered by their native h_δ0), for each μ:\n"
+    );
     let _ = writeln!(md, "| μ | order | native | rapier |\n|---|---|---|---|");
     let mut order: Vec<(f64, &str)> = m
         .rubbles
@@ -146,11 +157,21 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     order.sort_by(|a, b| a.0.total_cmp(&b.0));
     for &mu in &mus {
         let t = |e: &str| {
-            let v: Option<Vec<f64>> = order.iter().map(|(_, r)| find(r, e, mu).and_then(|f| f.summary.f_max_n)).collect();
+            let v: Option<Vec<f64>> = order
+                .iter()
+                .map(|(_, r)| find(r, e, mu).and_then(|f| f.summary.f_max_n))
+                .collect();
             v.map_or("–", |v| trend(&v))
         };
         let names: Vec<String> = order.iter().map(|(h, r)| format!("{r} ({h:.2} m)")).collect();
-        let _ = writeln!(md, "| {} | {} | {} | {} |", mu, names.join(" < "), t("native"), t("rapier"));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} |",
+            mu,
+            names.join(" < "),
+            t("native"),
+            t("rapier")
+        );
     }
 
     // Pictures.
@@ -180,7 +201,13 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let file = format!("{}_force_{}.svg", m.name, r.name);
         std::fs::write(
             root.join(&file),
-            svg::line_plot(&format!("Indenter force, rubble {}", r.name), "δ [mm]", "F [kN]", &series, true),
+            svg::line_plot(
+                &format!("Indenter force, rubble {}", r.name),
+                "δ [mm]",
+                "F [kN]",
+                &series,
+                true,
+            ),
         )
         .map_err(|e| e.to_string())?;
         let _ = writeln!(md, "![F(δ) of {}]({file})\n", r.name);
@@ -234,7 +261,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
          the native engine uses both through rayon, rapier runs serially). Measured by the runs \
          listed above; cases kept from an earlier run of the command keep their earlier timing.\n"
     );
-    let _ = writeln!(md, "| rubble | blocks | native (s/s) | rapier (s/s) | native / rapier |\n|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| rubble | blocks | native (s/s) | rapier (s/s) | native / rapier |\n|---|---|---|---|---|"
+    );
     for r in &m.rubbles {
         let per = |e: &str| {
             let v: Vec<f64> = base
@@ -251,7 +281,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 Some(v.iter().sum::<f64>() / v.len() as f64)
             }
         };
-        let blocks = base.iter().find(|f| f.case.rubble == r.name).map_or(0, |f| f.summary.blocks);
+        let blocks = base
+            .iter()
+            .find(|f| f.case.rubble == r.name)
+            .map_or(0, |f| f.summary.blocks);
         let (a, b) = (per("native"), per("rapier"));
         let f2 = |v: Option<f64>| v.map_or("–".into(), |x| format!("{x:.1}"));
         let ratio = match (a, b) {

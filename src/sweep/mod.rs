@@ -158,23 +158,36 @@ impl Manifest {
                 m.report
             ));
         }
-        for e in m.engines.iter().chain(m.variants.iter().flat_map(|v| v.engines.iter().flatten())) {
+        for e in m
+            .engines
+            .iter()
+            .chain(m.variants.iter().flat_map(|v| v.engines.iter().flatten()))
+        {
             if e != "native" && e != "rapier" {
                 return Err(format!("{f}: engine \"{e}\": allowed are \"native\" and \"rapier\""));
             }
         }
-        for mu in m.frictions.iter().chain(m.variants.iter().flat_map(|v| v.frictions.iter().flatten())) {
+        for mu in m
+            .frictions
+            .iter()
+            .chain(m.variants.iter().flat_map(|v| v.frictions.iter().flatten()))
+        {
             if !(mu.is_finite() && (0.0..=2.0).contains(mu)) {
                 return Err(format!("{f}: friction {mu}: must be in [0, 2]"));
             }
         }
         if m.rubbles.is_empty() || m.frictions.is_empty() {
-            return Err(format!("{f}: needs at least one [[rubbles]] entry and one value in frictions"));
+            return Err(format!(
+                "{f}: needs at least one [[rubbles]] entry and one value in frictions"
+            ));
         }
         for r in &m.rubbles {
             for k in r.existing_runs.keys() {
                 if k.parse::<f64>().is_err() {
-                    return Err(format!("{f}: rubble {}: existing_runs key \"{k}\" is not a friction", r.name));
+                    return Err(format!(
+                        "{f}: rubble {}: existing_runs key \"{k}\" is not a friction",
+                        r.name
+                    ));
                 }
             }
         }
@@ -229,7 +242,9 @@ impl Manifest {
                             variant: v.name.clone(),
                             friction: mu,
                             dir: existing.unwrap_or_else(|| {
-                                root.join("runs").join(&r.name).join(format!("{e}-{}-{}", v.name, mu_tag(mu)))
+                                root.join("runs")
+                                    .join(&r.name)
+                                    .join(format!("{e}-{}-{}", v.name, mu_tag(mu)))
                             }),
                         });
                     }
@@ -250,7 +265,11 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
     let scen = base.join(&r.scenario);
     let raw = std::fs::read_to_string(&scen).map_err(|e| format!("{}: cannot read: {e}", scen.display()))?;
     let empty = toml::Table::new();
-    let text = apply_overrides(&raw, &scen.display().to_string(), &[r.overrides.as_ref().unwrap_or(&empty)])?;
+    let text = apply_overrides(
+        &raw,
+        &scen.display().to_string(),
+        &[r.overrides.as_ref().unwrap_or(&empty)],
+    )?;
     if let Some(p) = &r.rubble {
         return Ok((base.join(p), text));
     }
@@ -302,15 +321,23 @@ pub fn run(manifest_path: &Path, ctl: &Control, run_missing: bool) -> Result<Vec
         if !done.exists() && !run_missing {
             continue;
         }
-        let r = m.rubbles.iter().find(|r| r.name == c.rubble).expect("case of a listed rubble");
+        let r = m
+            .rubbles
+            .iter()
+            .find(|r| r.name == c.rubble)
+            .expect("case of a listed rubble");
         if !done.exists() {
             let (rubble, text) = rubble_of(r, &base, &root, ctl)?;
-            let v = variants.iter().find(|v| v.name == c.variant).expect("case of a listed variant");
+            let v = variants
+                .iter()
+                .find(|v| v.name == c.variant)
+                .expect("case of a listed variant");
             let empty = toml::Table::new();
-            let text = apply_overrides(&text, &format!("{} ({})", r.scenario.display(), r.name), &[v
-                .overrides
-                .as_ref()
-                .unwrap_or(&empty)])?;
+            let text = apply_overrides(
+                &text,
+                &format!("{} ({})", r.scenario.display(), r.name),
+                &[v.overrides.as_ref().unwrap_or(&empty)],
+            )?;
             let plan = match c.engine.as_str() {
                 "rapier" => Plan::Crosscheck {
                     rubble: rubble.clone(),
@@ -332,12 +359,34 @@ pub fn run(manifest_path: &Path, ctl: &Control, run_missing: bool) -> Result<Vec
                 c.dir.display()
             ));
             let resumable = c.dir.join("checkpoint.json").exists() && c.engine == "native";
-            if resumable {
+            let outcome = if resumable {
                 experiment::resume(&c.dir, ctl)
             } else {
-                experiment::start(&text, &format!("{} ({})", r.scenario.display(), c.variant), plan, &c.dir, ctl)
+                experiment::start(
+                    &text,
+                    &format!("{} ({})", r.scenario.display(), c.variant),
+                    plan,
+                    &c.dir,
+                    ctl,
+                )
+            };
+            match outcome {
+                // An interruption stops the sweep (its state is saved); any other failure of
+                // a case (an unstable variant, say) is reported and the others go on.
+                Err(
+                    e @ experiment::ExperimentError::Phase(
+                        crate::punch::PhaseError::Interrupted { .. } | crate::punch::PhaseError::Stopped { .. },
+                    ),
+                ) => return Err(format!("case {}: {e}", c.dir.display())),
+                Err(e) => {
+                    say(&format!(
+                        "case {} failed, going on with the others: {e}",
+                        c.dir.display()
+                    ));
+                    continue;
+                }
+                Ok(_) => {}
             }
-            .map_err(|e| format!("case {}: {e}", c.dir.display()))?;
             crate::report::analyse(&c.dir).map_err(|e| format!("{}: {e}", c.dir.display()))?;
         }
         let summary: Summary = serde_json::from_str(&std::fs::read_to_string(&done).map_err(|e| e.to_string())?)
@@ -400,7 +449,11 @@ pub fn write_results(path: &Path, rows: &[Finished]) -> Result<(), String> {
             steps.to_string(),
             sim.to_string(),
             wall.to_string(),
-            if sim > 0.0 { (wall / sim).to_string() } else { String::new() },
+            if sim > 0.0 {
+                (wall / sim).to_string()
+            } else {
+                String::new()
+            },
         ])
         .map_err(|e| e.to_string())?;
     }

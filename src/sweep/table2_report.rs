@@ -121,7 +121,11 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         mus.iter()
             .map(|&mu| Series {
                 name: format!("μ = {mu}"),
-                points: base.iter().filter(|r| r.case.friction == mu).filter_map(|r| f(r)).collect(),
+                points: base
+                    .iter()
+                    .filter(|r| r.case.friction == mu)
+                    .filter_map(|r| f(r))
+                    .collect(),
                 dashed: false,
                 markers: true,
             })
@@ -132,9 +136,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     if let Some(first) = base.first() {
         let s = &first.summary;
         let eta = base.iter().map(|r| r.summary.porosity).sum::<f64>() / base.len() as f64;
-        let (h0, h1) = base
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |a, r| (a.0.min(r.summary.h_delta0_m), a.1.max(r.summary.h_delta0_m)));
+        let (h0, h1) = base.iter().fold((f64::INFINITY, 0.0f64), |a, r| {
+            (a.0.min(r.summary.h_delta0_m), a.1.max(r.summary.h_delta0_m))
+        });
         let (h0, h1) = (0.8 * h0, 1.2 * h1);
         let phys = crate::dynamics::Physics::default();
         for &(alpha, _) in &s.cone_buoyancy_n {

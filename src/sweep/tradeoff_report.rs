@@ -45,8 +45,13 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let s = &f.summary;
         let refr = rows
             .iter()
-            .find(|r| r.case.variant == reference && r.case.friction == f.case.friction && r.case.rubble == f.case.rubble)
-            .or_else(|| rows.iter().find(|r| r.case.variant == reference && r.case.friction == f.case.friction));
+            .find(|r| {
+                r.case.variant == reference && r.case.friction == f.case.friction && r.case.rubble == f.case.rubble
+            })
+            .or_else(|| {
+                rows.iter()
+                    .find(|r| r.case.variant == reference && r.case.friction == f.case.friction)
+            });
         let err = match (s.f_max_n, refr.and_then(|r| r.summary.f_max_n)) {
             (Some(a), Some(b)) => a / b - 1.0,
             _ => f64::NAN,
@@ -68,7 +73,11 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             s.damping_n_s_m3,
             s.f_max_n.map_or("–".into(), |x| format!("{:.2}", x / 1e3)),
             s.tau_delta0_pa.map_or("–".into(), |x| format!("{:.3}", x / 1e3)),
-            if err.is_finite() { format!("{:+.1} %", 100.0 * err) } else { "–".into() },
+            if err.is_finite() {
+                format!("{:+.1} %", 100.0 * err)
+            } else {
+                "–".into()
+            },
             c
         );
     }
@@ -77,7 +86,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         picks
             .iter()
             .find(|p| p.1 <= bound)
-            .map_or("none of the variants".to_string(), |p| format!("`{}` ({:.1} s per simulated s, {:.1} % off)", p.2, p.0, 100.0 * p.1))
+            .map_or("none of the variants".to_string(), |p| {
+                format!("`{}` ({:.1} s per simulated s, {:.1} % off)", p.2, p.0, 100.0 * p.1)
+            })
     };
     let _ = writeln!(md, "\n## Picks\n");
     let _ = writeln!(
