@@ -271,6 +271,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             .collect(),
         dashed: false,
         markers: false,
+        colour: None,
     }];
     if let Some(p) = plat {
         series.push(Series {
@@ -278,6 +279,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             points: vec![(p.start * 1000.0, p.f_max / 1000.0), (p.end * 1000.0, p.f_max / 1000.0)],
             dashed: true,
             markers: false,
+            colour: None,
         });
     }
     let title = format!(
@@ -297,6 +299,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             points: p.r.iter().zip(&p.v_b).map(|(r, v)| (*r, v * 1000.0)).collect(),
             dashed: false,
             markers: false,
+            colour: None,
         })
         .collect();
     std::fs::write(
@@ -319,6 +322,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
                 points: fa_pts,
                 dashed: false,
                 markers: false,
+                colour: None,
             }],
             true,
         ),
@@ -334,12 +338,14 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             points: vec![(-pool / 2.0, sheet_y), (-r, sheet_y)],
             dashed: false,
             markers: false,
+            colour: None,
         },
         Series {
             name: "indenter".into(),
             points: vec![(-r, sheet_y + 0.3), (-r, -delta0), (r, -delta0), (r, sheet_y + 0.3)],
             dashed: false,
             markers: false,
+            colour: None,
         },
     ];
     std::fs::write(

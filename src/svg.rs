@@ -20,6 +20,9 @@ pub struct Series {
     pub dashed: bool,
     /// Draw the points as markers instead of joining them.
     pub markers: bool,
+    /// Palette index of its colour (None: the series' own index), so that related series
+    /// (one quantity from two engines) can share a colour.
+    pub colour: Option<usize>,
 }
 
 fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
@@ -175,7 +178,7 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_f
     let mut o = String::new();
     axes(&mut o, &f, title, xlabel, ylabel);
     for (i, s) in series.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
+        let c = COLOURS[s.colour.unwrap_or(i) % COLOURS.len()];
         let pts: Vec<String> = s
             .points
             .iter()
@@ -371,6 +374,7 @@ mod tests {
                 points: vec![(0.0, 1.0), (1.0, 2.0)],
                 dashed: false,
                 markers: false,
+                colour: None,
             }],
             true,
         );

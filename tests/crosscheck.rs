@@ -52,12 +52,24 @@ fn rapier_indenter_force_on_a_settled_stack_equals_the_load_it_carries() {
         }
     }
     let (f_ind, f_sheet) = (f_ind / n, f_sheet / n);
-    println!("stack: indenter F / 3B − 1 = {:.2e}, sheet F / B − 1 = {:.2e}", f_ind / (3.0 * b) - 1.0, f_sheet / b - 1.0);
-    assert!((f_ind / (3.0 * b) - 1.0).abs() < 1e-3, "indenter {f_ind} N, load {} N", 3.0 * b);
+    println!(
+        "stack: indenter F / 3B − 1 = {:.2e}, sheet F / B − 1 = {:.2e}",
+        f_ind / (3.0 * b) - 1.0,
+        f_sheet / b - 1.0
+    );
+    assert!(
+        (f_ind / (3.0 * b) - 1.0).abs() < 1e-3,
+        "indenter {f_ind} N, load {} N",
+        3.0 * b
+    );
     assert!((f_sheet / b - 1.0).abs() < 1e-3, "sheet {f_sheet} N, load {b} N");
     // Nothing pushes the walls.
     for k in 0..4 {
-        assert!(s.boundary_force(k).norm() < 1e-6 * b, "wall {k}: {:?}", s.boundary_force(k));
+        assert!(
+            s.boundary_force(k).norm() < 1e-6 * b,
+            "wall {k}: {:?}",
+            s.boundary_force(k)
+        );
     }
 }
 
@@ -130,7 +142,10 @@ scenario = "tiny.toml"
     let table = std::fs::read_to_string(dir.join("tiny_sweep_results.csv")).unwrap();
     assert_eq!(table.lines().count(), 3);
     let report = std::fs::read_to_string(dir.join("tiny_sweep.md")).unwrap();
-    assert!(report.contains("| r1 | 16 |") && report.contains("rapier / native"), "{report}");
+    assert!(
+        report.contains("| r1 | 16 |") && report.contains("rapier / native"),
+        "{report}"
+    );
     assert!(dir.join("tiny_sweep_force_r1.svg").exists());
 
     // A second run reruns nothing.
@@ -209,7 +224,10 @@ overrides = { rubble = { seed = 6 } }
     assert!(h[0] == h[1] && h[2] == h[3] && h[0] != h[2], "{h:?}");
     let md = std::fs::read_to_string(dir.join("t2.md")).unwrap();
     for mu in ["0.1", "0.3"] {
-        let row = md.lines().find(|l| l.starts_with(&format!("| {mu} | 2 |"))).unwrap_or_else(|| panic!("{md}"));
+        let row = md
+            .lines()
+            .find(|l| l.starts_with(&format!("| {mu} | 2 |")))
+            .unwrap_or_else(|| panic!("{md}"));
         assert!(row.contains(" … "), "no confidence interval: {row}");
     }
     for p in ["t2_fmax_h.svg", "t2_tau_h.svg", "t2_tau_porosity.svg", "t2_results.csv"] {

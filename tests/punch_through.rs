@@ -197,8 +197,17 @@ fn an_interrupted_punch_resumes_to_the_same_force_record() {
     experiment::start(&other, "tiny", plan, &changed, &Control::default()).unwrap();
     let s = keelsim::report::analyse(&changed).unwrap();
     assert_eq!((s.dt_s, s.penalty_n_m2), (1e-4, 2e7));
-    assert!((rec_start(&changed) - (start + 0.1)).abs() < 1e-9, "punch started after the re-settling");
-    assert_eq!(std::fs::read_to_string(changed.join("force.csv")).unwrap().lines().count(), 41);
+    assert!(
+        (rec_start(&changed) - (start + 0.1)).abs() < 1e-9,
+        "punch started after the re-settling"
+    );
+    assert_eq!(
+        std::fs::read_to_string(changed.join("force.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        41
+    );
     for d in [gen, straight, broken, changed] {
         let _ = std::fs::remove_dir_all(&d);
     }

@@ -15,7 +15,11 @@ fn the_largest_step_the_estimate_allows_is_stable_at_every_corner() {
         assert!(scene(&c, dt, false).is_ok(), "{}: Δt = {dt:e} refused", c.name);
         let o = run(&c, dt).unwrap();
         assert!(o.stable, "{} at Δt = {dt:e} s: {:?}", c.name, o.failure);
-        assert!(o.max_kinetic_energy.is_finite() && o.max_kinetic_energy > 0.0, "{}: {o:?}", c.name);
+        assert!(
+            o.max_kinetic_energy.is_finite() && o.max_kinetic_energy > 0.0,
+            "{}: {o:?}",
+            c.name
+        );
     }
 }
 

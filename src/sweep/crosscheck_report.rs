@@ -178,12 +178,12 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let _ = writeln!(md, "\n## F(δ), both engines\n");
     let _ = writeln!(
         md,
-        "Solid: native; dashed: rapier. Each curve is the force record averaged over 5 mm windows \
+        "Solid: native; dashed: rapier; one colour per μ. Each curve is the force record averaged over 5 mm windows \
          (the analysis uses the 1 mm record).\n"
     );
     for r in &m.rubbles {
         let mut series = Vec::new();
-        for &mu in &mus {
+        for (k, &mu) in mus.iter().enumerate() {
             for e in ["native", "rapier"] {
                 if let Some(f) = find(&r.name, e, mu) {
                     series.push(Series {
@@ -191,6 +191,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                         points: smooth(&read_force(&f.case.dir), 5),
                         dashed: e == "rapier",
                         markers: false,
+                        colour: Some(k),
                     });
                 }
             }

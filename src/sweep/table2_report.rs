@@ -128,6 +128,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                     .collect(),
                 dashed: false,
                 markers: true,
+                colour: None,
             })
             .collect()
     };
@@ -161,6 +162,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                     .collect(),
                 dashed: true,
                 markers: false,
+                colour: None,
             });
         }
     }

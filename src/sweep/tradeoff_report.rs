@@ -108,6 +108,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             points: vec![(*c, *e)],
             dashed: false,
             markers: true,
+            colour: None,
         })
         .collect();
     let file = format!("{}_cost.svg", m.name);
