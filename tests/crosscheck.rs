@@ -1,6 +1,5 @@
-//! The rapier cross-check model: forces read from the solver's impulses balance the loads,
-//! and the whole cross-check (generation, both engines, the report) runs on a tiny scene; so
-//! does a reduced Table 2 ensemble (the machinery of `keelsim sweep`).
+//! The rapier cross-check model: the forces read from the solver's impulses balance the
+//! loads they carry. (The cross-check end to end is in `tests/sweep.rs`.)
 
 mod common;
 
@@ -8,7 +7,7 @@ use common::at_rest;
 use keelsim::crosscheck::{RapierScene, RapierSettings};
 use keelsim::dynamics::{Numerics, Physics};
 use keelsim::geometry::BlockShape;
-use keelsim::punch::{Control, PunchEngine};
+use keelsim::punch::PunchEngine;
 use keelsim::scene::{Boundary, IndenterMotion};
 use keelsim::world::World;
 use nalgebra::Vector3;
@@ -73,99 +72,6 @@ fn rapier_indenter_force_on_a_settled_stack_equals_the_load_it_carries() {
     }
 }
 
-/// 16 blocks in a 3 m pool under a 0.8 m indenter; punched 30 mm.
-const TINY: &str = r#"
-name = "tiny_crosscheck"
-[numerics]
-dt_s = 2e-4
-[pool]
-side_m = 3.0
-[sheet]
-[indenter]
-diameter_m = 0.8
-bottom_y_m = -0.05
-speed_m_s = 0.05
-acceleration_m_s2 = 0.025
-[rubble]
-seed = 5
-blocks = 16
-side_mean_m = 0.5
-side_half_range_m = 0.15
-release_fraction = 0.2
-settle_speed_m_s = 0.03
-min_duration_s = 0.5
-max_duration_s = 3.0
-[punch]
-friction = 0.3
-delta_max_m = 0.03
-field_deltas_m = [0.03]
-snapshot_interval_m = 0.0
-[rapier]
-settle_s = 0.2
-"#;
-
-/// The cross-check end to end: the sweep generates the rubble once, punches it with both
-/// engines, writes the results table and the report; run again, it keeps what is finished.
-#[test]
-fn crosscheck_sweep_runs_end_to_end_on_a_tiny_scene() {
-    let dir = std::env::temp_dir().join(format!("keelsim_crosscheck_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
-    let manifest = dir.join("tiny_sweep.toml");
-    std::fs::write(
-        &manifest,
-        r#"
-name = "tiny_sweep"
-report = "crosscheck"
-frictions = [0.3]
-engines = ["native", "rapier"]
-[[rubbles]]
-name = "r1"
-scenario = "tiny.toml"
-"#,
-    )
-    .unwrap();
-    let done = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
-    assert_eq!(done.len(), 2);
-    for f in &done {
-        let s = &f.summary;
-        assert_eq!(s.engine, f.case.engine);
-        assert_eq!(s.blocks, 16);
-        // 30 mm at 1 mm per record, and a force: the indenter holds blocks down from the start.
-        let force = std::fs::read_to_string(f.case.dir.join("force.csv")).unwrap();
-        assert_eq!(force.lines().count(), 31, "{}", f.case.dir.display());
-        assert!(s.f_max_n.is_some_and(|f| f > 0.0), "{s:?}");
-    }
-    let rapier = done.iter().find(|f| f.case.engine == "rapier").unwrap();
-    assert_eq!(rapier.summary.rapier.unwrap().settle, 0.2);
-    let table = std::fs::read_to_string(dir.join("tiny_sweep_results.csv")).unwrap();
-    assert_eq!(table.lines().count(), 3);
-    let report = std::fs::read_to_string(dir.join("tiny_sweep.md")).unwrap();
-    assert!(
-        report.contains("| r1 | 16 |") && report.contains("rapier / native"),
-        "{report}"
-    );
-    assert!(dir.join("tiny_sweep_force_r1.svg").exists());
-
-    // A second run reruns nothing.
-    let stamp = |f: &keelsim::sweep::Finished| {
-        std::fs::metadata(f.case.dir.join("summary.json"))
-            .unwrap()
-            .modified()
-            .unwrap()
-    };
-    let before: Vec<_> = done.iter().map(stamp).collect();
-    let again = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
-    assert_eq!(again.iter().map(stamp).collect::<Vec<_>>(), before);
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// One floating block held by each kind of boundary of the rapier model — the indenter (a
-/// kinematic cylinder), the sheet without a hole, a wall used as a ceiling — settles with the
-/// boundary force equal to its buoyancy, to 0.1 % (as above). This caught a convex-hull prism
-/// indenter (64 sides) that rapier's polyhedron contact could not hold: the block sank into
-/// it at F ≈ 0.15 B.
 #[test]
 fn each_rapier_boundary_holds_a_floating_block() {
     let n = Numerics::default();
@@ -190,48 +96,4 @@ fn each_rapier_boundary_holds_a_floating_block() {
         println!("{name}: F / B − 1 = {:.2e}", f / load - 1.0);
         assert!((f / load - 1.0).abs() < 1e-3, "{name}: {f} N against {load} N");
     }
-}
-
-/// A reduced Table 2 ensemble: two tiny rubbles (seeds 5 and 6) × μ = 0.1, 0.3, native; the
-/// report gives each μ its mean over two runs with a finite confidence interval.
-#[test]
-fn table2_sweep_reports_means_over_a_tiny_ensemble() {
-    let dir = std::env::temp_dir().join(format!("keelsim_table2_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
-    let manifest = dir.join("t2.toml");
-    std::fs::write(
-        &manifest,
-        r#"
-name = "t2"
-report = "table2"
-frictions = [0.1, 0.3]
-[[rubbles]]
-name = "a"
-scenario = "tiny.toml"
-[[rubbles]]
-name = "b"
-scenario = "tiny.toml"
-overrides = { rubble = { seed = 6 } }
-"#,
-    )
-    .unwrap();
-    let done = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
-    assert_eq!(done.len(), 4);
-    // Two different rubbles: the seed override took effect.
-    let h: Vec<f64> = done.iter().map(|f| f.summary.h_delta0_m).collect();
-    assert!(h[0] == h[1] && h[2] == h[3] && h[0] != h[2], "{h:?}");
-    let md = std::fs::read_to_string(dir.join("t2.md")).unwrap();
-    for mu in ["0.1", "0.3"] {
-        let row = md
-            .lines()
-            .find(|l| l.starts_with(&format!("| {mu} | 2 |")))
-            .unwrap_or_else(|| panic!("{md}"));
-        assert!(row.contains(" … "), "no confidence interval: {row}");
-    }
-    for p in ["t2_fmax_h.svg", "t2_tau_h.svg", "t2_tau_porosity.svg", "t2_results.csv"] {
-        assert!(dir.join(p).exists(), "{p}");
-    }
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,0 +1,144 @@
+//! Ensembles (`keelsim sweep`) end to end on tiny scenes: the cross-check (generation, both
+//! engines, the report), a reduced Table 2 ensemble and a speed–accuracy study — the
+//! machinery that the full-scale ensembles use, kept working in CI.
+
+mod common;
+
+use common::TINY_SWEEP;
+use keelsim::punch::Control;
+
+/// A fresh folder holding the tiny scenario (as `tiny.toml`) and the manifest `text` (as
+/// `NAME.toml`); returns the folder and the manifest's path.
+fn sweep_folder(name: &str, text: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("keelsim_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("tiny.toml"), TINY_SWEEP).unwrap();
+    let manifest = dir.join(format!("{name}.toml"));
+    std::fs::write(&manifest, text).unwrap();
+    (dir, manifest)
+}
+
+/// The cross-check end to end: the sweep generates the rubble once, punches it with both
+/// engines, writes the results table and the report; run again, it keeps what is finished.
+#[test]
+fn crosscheck_sweep_runs_end_to_end_on_a_tiny_scene() {
+    let (dir, manifest) = sweep_folder(
+        "tiny_sweep",
+        r#"
+name = "tiny_sweep"
+report = "crosscheck"
+frictions = [0.3]
+engines = ["native", "rapier"]
+[[rubbles]]
+name = "r1"
+scenario = "tiny.toml"
+"#,
+    );
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
+    assert_eq!(done.len(), 2);
+    for f in &done {
+        let s = &f.summary;
+        assert_eq!(s.engine, f.case.engine);
+        assert_eq!(s.blocks, 16);
+        // 30 mm at 1 mm per record, and a force: the indenter holds blocks down from the start.
+        let force = std::fs::read_to_string(f.case.dir.join("force.csv")).unwrap();
+        assert_eq!(force.lines().count(), 31, "{}", f.case.dir.display());
+        assert!(s.f_max_n.is_some_and(|f| f > 0.0), "{s:?}");
+    }
+    let rapier = done.iter().find(|f| f.case.engine == "rapier").unwrap();
+    assert_eq!(rapier.summary.rapier.unwrap().settle, 0.2);
+    let table = std::fs::read_to_string(dir.join("tiny_sweep_results.csv")).unwrap();
+    assert_eq!(table.lines().count(), 3);
+    let report = std::fs::read_to_string(dir.join("tiny_sweep.md")).unwrap();
+    assert!(
+        report.contains("| r1 | 16 |") && report.contains("rapier / native"),
+        "{report}"
+    );
+    assert!(dir.join("tiny_sweep_force_r1.svg").exists());
+
+    // A second run reruns nothing.
+    let stamp = |f: &keelsim::sweep::Finished| {
+        std::fs::metadata(f.case.dir.join("summary.json"))
+            .unwrap()
+            .modified()
+            .unwrap()
+    };
+    let before: Vec<_> = done.iter().map(stamp).collect();
+    let again = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
+    assert_eq!(again.iter().map(stamp).collect::<Vec<_>>(), before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A reduced Table 2 ensemble: two tiny rubbles (seeds 5 and 6) × μ = 0.1, 0.3, native; the
+/// report gives each μ its mean over two runs with a finite confidence interval.
+#[test]
+fn table2_sweep_reports_means_over_a_tiny_ensemble() {
+    let (dir, manifest) = sweep_folder(
+        "t2",
+        r#"
+name = "t2"
+report = "table2"
+frictions = [0.1, 0.3]
+[[rubbles]]
+name = "a"
+scenario = "tiny.toml"
+[[rubbles]]
+name = "b"
+scenario = "tiny.toml"
+overrides = { rubble = { seed = 6 } }
+"#,
+    );
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
+    assert_eq!(done.len(), 4);
+    // Two different rubbles: the seed override took effect.
+    let h: Vec<f64> = done.iter().map(|f| f.summary.h_delta0_m).collect();
+    assert!(h[0] == h[1] && h[2] == h[3] && h[0] != h[2], "{h:?}");
+    let md = std::fs::read_to_string(dir.join("t2.md")).unwrap();
+    for mu in ["0.1", "0.3"] {
+        let row = md
+            .lines()
+            .find(|l| l.starts_with(&format!("| {mu} | 2 |")))
+            .unwrap_or_else(|| panic!("{md}"));
+        assert!(row.contains(" … "), "no confidence interval: {row}");
+    }
+    for p in ["t2_fmax_h.svg", "t2_tau_h.svg", "t2_tau_porosity.svg", "t2_results.csv"] {
+        assert!(dir.join(p).exists(), "{p}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A speed–accuracy study on the tiny rubble: the base numerics against a halved Δt; the
+/// report measures the error against the finer variant and picks by its rule.
+#[test]
+fn tradeoff_sweep_measures_error_and_cost_on_a_tiny_rubble() {
+    let (dir, manifest) = sweep_folder(
+        "to",
+        r#"
+name = "to"
+report = "tradeoff"
+reference_variant = "dt_half"
+frictions = [0.3]
+[[rubbles]]
+name = "a"
+scenario = "tiny.toml"
+[[variants]]
+name = "base"
+[[variants]]
+name = "dt_half"
+overrides = { numerics = { dt_s = 1.0e-4 }, punch = { resettle_s = 0.05 } }
+"#,
+    );
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true).unwrap();
+    assert_eq!(done.len(), 2);
+    assert_eq!(done[1].summary.dt_s, 1e-4);
+    let md = std::fs::read_to_string(dir.join("to.md")).unwrap();
+    let row = md
+        .lines()
+        .find(|l| l.starts_with("| a | dt_half |"))
+        .unwrap_or_else(|| panic!("{md}"));
+    assert!(row.contains("+0.0 %"), "the reference against itself: {row}");
+    assert!(md.contains("- quick look: `a / "), "{md}");
+    assert!(dir.join("to_cost.svg").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
