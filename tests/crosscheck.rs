@@ -72,6 +72,11 @@ fn rapier_indenter_force_on_a_settled_stack_equals_the_load_it_carries() {
     }
 }
 
+/// One floating block held by each kind of boundary of the rapier model — the indenter (a
+/// kinematic cylinder), the sheet without a hole, a wall used as a ceiling — settles with the
+/// boundary force equal to its buoyancy, to 0.1 % (as above). This caught a convex-hull prism
+/// indenter (64 sides) that rapier's polyhedron contact could not hold: the block sank into
+/// it at F ≈ 0.15 B.
 #[test]
 fn each_rapier_boundary_holds_a_floating_block() {
     let n = Numerics::default();
