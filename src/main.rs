@@ -82,6 +82,10 @@ enum Command {
         /// Run nothing: rewrite the results table and the report from the finished cases.
         #[arg(long)]
         report_only: bool,
+        /// Punches run at the same time (2 pairs a serial rapier case with a native one on
+        /// this 2-core machine). The results do not depend on it.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
         #[arg(long)]
         quiet: bool,
     },
@@ -223,9 +227,11 @@ fn run(cmd: Command) -> anyhow::Result<()> {
         Command::Sweep {
             manifest,
             report_only,
+            jobs,
             quiet,
         } => {
-            let done = keelsim::sweep::run(&manifest, &control(quiet), !report_only).map_err(|e| anyhow::anyhow!(e))?;
+            let done =
+                keelsim::sweep::run(&manifest, &control(quiet), !report_only, jobs).map_err(|e| anyhow::anyhow!(e))?;
             eprintln!("keelsim sweep: {} cases finished", done.len());
             Ok(())
         }

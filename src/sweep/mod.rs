@@ -295,10 +295,14 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
     Ok((path, text))
 }
 
-/// Runs (or completes) the ensemble of `manifest_path`; returns every finished case. The
-/// results table and the report are rewritten after every finished case. With
+/// Runs (or completes) the ensemble of `manifest_path`; returns every finished case in the
+/// manifest's order. The rubbles the missing cases need are generated first, one after the
+/// other (a generation uses every core); then the punches run `jobs` at a time (a native
+/// punch uses every core through rayon, a rapier punch one, so two jobs pair a rapier case
+/// with a native one). Each case is deterministic, so the results do not depend on `jobs`.
+/// The results table and the report are rewritten after every finished case. With
 /// `run_missing = false` nothing is run: the table and report of what is finished are written.
-pub fn run(manifest_path: &Path, ctl: &Control, run_missing: bool) -> Result<Vec<Finished>, String> {
+pub fn run(manifest_path: &Path, ctl: &Control, run_missing: bool, jobs: usize) -> Result<Vec<Finished>, String> {
     let m = Manifest::load(manifest_path)?;
     let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let root = base.clone();
@@ -315,88 +319,137 @@ pub fn run(manifest_path: &Path, ctl: &Control, run_missing: bool) -> Result<Vec
             _ => Ok(()),
         }
     };
-    let mut finished = Vec::new();
-    for (i, c) in cases.iter().enumerate() {
+    let read_summary = |c: &Case| -> Result<Summary, String> {
         let done = c.dir.join("summary.json");
-        if !done.exists() && !run_missing {
-            continue;
-        }
-        let r = m
-            .rubbles
+        serde_json::from_str(&std::fs::read_to_string(&done).map_err(|e| e.to_string())?)
+            .map_err(|e| format!("{}: {e}", done.display()))
+    };
+    let rubble_entry = |c: &Case| {
+        m.rubbles
             .iter()
             .find(|r| r.name == c.rubble)
-            .expect("case of a listed rubble");
-        if !done.exists() {
-            let (rubble, text) = rubble_of(r, &base, &root, ctl)?;
-            let v = variants
-                .iter()
-                .find(|v| v.name == c.variant)
-                .expect("case of a listed variant");
-            let empty = toml::Table::new();
-            let text = apply_overrides(
-                &text,
-                &format!("{} ({})", r.scenario.display(), r.name),
-                &[v.overrides.as_ref().unwrap_or(&empty)],
-            )?;
-            let plan = match c.engine.as_str() {
-                "rapier" => Plan::Crosscheck {
-                    rubble: rubble.clone(),
-                    friction: Some(c.friction),
-                },
-                _ => Plan::Punch {
-                    rubble: rubble.clone(),
-                    friction: Some(c.friction),
-                },
-            };
-            say(&format!(
-                "case {}/{}: {} {} {} μ = {} → {}",
-                i + 1,
-                cases.len(),
-                c.rubble,
-                c.engine,
-                c.variant,
-                c.friction,
-                c.dir.display()
-            ));
-            let resumable = c.dir.join("checkpoint.json").exists() && c.engine == "native";
-            let outcome = if resumable {
-                experiment::resume(&c.dir, ctl)
-            } else {
-                experiment::start(
-                    &text,
-                    &format!("{} ({})", r.scenario.display(), c.variant),
-                    plan,
-                    &c.dir,
-                    ctl,
-                )
-            };
-            match outcome {
-                // An interruption stops the sweep (its state is saved); any other failure of
-                // a case (an unstable variant, say) is reported and the others go on.
-                Err(
-                    e @ experiment::ExperimentError::Phase(
-                        crate::punch::PhaseError::Interrupted { .. } | crate::punch::PhaseError::Stopped { .. },
-                    ),
-                ) => return Err(format!("case {}: {e}", c.dir.display())),
-                Err(e) => {
-                    say(&format!(
-                        "case {} failed, going on with the others: {e}",
-                        c.dir.display()
-                    ));
-                    continue;
-                }
-                Ok(_) => {}
+            .expect("case of a listed rubble")
+    };
+
+    let mut slots: Vec<Option<Finished>> = Vec::with_capacity(cases.len());
+    let mut missing = Vec::new();
+    for (i, c) in cases.iter().enumerate() {
+        if c.dir.join("summary.json").exists() {
+            slots.push(Some(Finished {
+                case: c.clone(),
+                summary: read_summary(c)?,
+            }));
+        } else {
+            slots.push(None);
+            if run_missing {
+                missing.push(i);
             }
-            crate::report::analyse(&c.dir).map_err(|e| format!("{}: {e}", c.dir.display()))?;
         }
-        let summary: Summary = serde_json::from_str(&std::fs::read_to_string(&done).map_err(|e| e.to_string())?)
-            .map_err(|e| format!("{}: {e}", done.display()))?;
-        finished.push(Finished {
-            case: c.clone(),
-            summary,
-        });
-        write_all(&finished)?;
     }
+    // 1. The rubbles, one after the other.
+    let mut rubbles: std::collections::BTreeMap<String, (PathBuf, String)> = Default::default();
+    for &i in &missing {
+        let r = rubble_entry(&cases[i]);
+        if !rubbles.contains_key(&r.name) {
+            rubbles.insert(r.name.clone(), rubble_of(r, &base, &root, ctl)?);
+        }
+    }
+    // 2. The punches, `jobs` at a time.
+    let run_case = |i: usize| -> Result<Option<Finished>, String> {
+        let c = &cases[i];
+        let r = rubble_entry(c);
+        let (rubble, text) = &rubbles[&r.name];
+        let v = variants
+            .iter()
+            .find(|v| v.name == c.variant)
+            .expect("case of a listed variant");
+        let empty = toml::Table::new();
+        let text = apply_overrides(
+            text,
+            &format!("{} ({})", r.scenario.display(), r.name),
+            &[v.overrides.as_ref().unwrap_or(&empty)],
+        )?;
+        let plan = match c.engine.as_str() {
+            "rapier" => Plan::Crosscheck {
+                rubble: rubble.clone(),
+                friction: Some(c.friction),
+            },
+            _ => Plan::Punch {
+                rubble: rubble.clone(),
+                friction: Some(c.friction),
+            },
+        };
+        say(&format!(
+            "case {}/{}: {} {} {} μ = {} → {}",
+            i + 1,
+            cases.len(),
+            c.rubble,
+            c.engine,
+            c.variant,
+            c.friction,
+            c.dir.display()
+        ));
+        let resumable = c.dir.join("checkpoint.json").exists() && c.engine == "native";
+        let outcome = if resumable {
+            experiment::resume(&c.dir, ctl)
+        } else {
+            let name = format!("{} ({})", r.scenario.display(), c.variant);
+            experiment::start(&text, &name, plan, &c.dir, ctl)
+        };
+        match outcome {
+            // An interruption stops the sweep (its state is saved); any other failure of a
+            // case (an unstable variant, say) is reported and the others go on.
+            Err(
+                e @ experiment::ExperimentError::Phase(
+                    crate::punch::PhaseError::Interrupted { .. } | crate::punch::PhaseError::Stopped { .. },
+                ),
+            ) => Err(format!("case {}: {e}", c.dir.display())),
+            Err(e) => {
+                say(&format!(
+                    "case {} failed, going on with the others: {e}",
+                    c.dir.display()
+                ));
+                Ok(None)
+            }
+            Ok(_) => {
+                crate::report::analyse(&c.dir).map_err(|e| format!("{}: {e}", c.dir.display()))?;
+                Ok(Some(Finished {
+                    case: c.clone(),
+                    summary: read_summary(c)?,
+                }))
+            }
+        }
+    };
+    let collect = |slots: &[Option<Finished>]| slots.iter().flatten().cloned().collect::<Vec<_>>();
+    let slots = std::sync::Mutex::new(slots);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let failure: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.clamp(1, missing.len().max(1)) {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                if k >= missing.len() || failure.lock().unwrap().is_some() {
+                    break;
+                }
+                let i = missing[k];
+                let result = run_case(i).and_then(|f| {
+                    let mut s = slots.lock().unwrap();
+                    s[i] = f;
+                    write_all(&collect(&s))
+                });
+                if let Err(e) = result {
+                    failure.lock().unwrap().get_or_insert(e);
+                    // Stop the other jobs at their next checkpoint.
+                    ctl.interrupt.store(true, std::sync::atomic::Ordering::SeqCst);
+                    break;
+                }
+            });
+        }
+    });
+    if let Some(e) = failure.into_inner().unwrap() {
+        return Err(e);
+    }
+    let finished = collect(&slots.into_inner().unwrap());
     write_all(&finished)?;
     Ok(finished)
 }
