@@ -69,11 +69,7 @@ impl<const N: usize, const CAP: usize> Polygon<N, CAP> {
         for cur in &self.verts[..self.len] {
             let fc = f(cur);
             if (fp >= 0.0) != (fc >= 0.0) {
-                let t = fp / (fp - fc);
-                let mut p = [0.0; N];
-                for k in 0..N {
-                    p[k] = prev[k] + t * (cur[k] - prev[k]);
-                }
+                let p = crossing(prev, cur, fp, fc);
                 out.push(p);
             }
             if fc >= 0.0 {
@@ -101,11 +97,7 @@ impl<const N: usize, const CAP: usize> Polygon<N, CAP> {
             let (pos_prev, pos_cur) = (fp >= 0.0, fc >= 0.0);
             let (neg_prev, neg_cur) = (-fp >= 0.0, -fc >= 0.0);
             if pos_prev != pos_cur || neg_prev != neg_cur {
-                let t = fp / (fp - fc);
-                let mut p = [0.0; N];
-                for k in 0..N {
-                    p[k] = prev[k] + t * (cur[k] - prev[k]);
-                }
+                let p = crossing(prev, cur, fp, fc);
                 if pos_prev != pos_cur {
                     pos.push(p);
                 }
@@ -185,6 +177,18 @@ pub fn integrate_fan(mut verts: impl Iterator<Item = (Vector3<f64>, f64)>, norma
         out.phi_x = -out.phi_x;
     }
     out
+}
+
+/// Where the edge a → b crosses f = 0, given f(a) = fa and f(b) = fb of opposite signs:
+/// a + t (b − a) with t = fa / (fa − fb).
+#[inline]
+fn crossing<const N: usize>(a: &[f64; N], b: &[f64; N], fa: f64, fb: f64) -> [f64; N] {
+    let t = fa / (fa - fb);
+    let mut p = [0.0; N];
+    for k in 0..N {
+        p[k] = a[k] + t * (b[k] - a[k]);
+    }
+    p
 }
 
 #[cfg(test)]
