@@ -291,26 +291,6 @@ impl RapierScene {
         Ok(())
     }
 
-    /// rapier's numerics of this model.
-    pub fn settings(&self) -> &RapierSettings {
-        &self.settings
-    }
-
-    /// Total kinetic energy of the blocks (J).
-    pub fn kinetic_energy(&self) -> f64 {
-        self.blocks
-            .iter()
-            .enumerate()
-            .map(|(j, &h)| {
-                let rb = &self.physics.bodies[h];
-                let v = from_parry(rb.linvel());
-                let wl = from_parry_rotation(*rb.rotation()).inverse() * from_parry(rb.angvel());
-                let i = self.mirror.bodies.inertia[j];
-                0.5 * rb.mass() * v.norm_squared() + 0.5 * (i.x * wl.x * wl.x + i.y * wl.y * wl.y + i.z * wl.z * wl.z)
-            })
-            .sum()
-    }
-
     /// Force of the blocks on each collider in `colliders` over the last step (N), from the
     /// impulses the solver applied.
     fn force_on(&self, colliders: &[ColliderHandle]) -> Vector3<f64> {
