@@ -86,6 +86,10 @@ enum Command {
         /// this 2-core machine). The results do not depend on it.
         #[arg(long, default_value_t = 1)]
         jobs: usize,
+        /// Run only the cases of these rubbles (names from the manifest, comma-separated);
+        /// the results table and the report still cover every finished case.
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
         #[arg(long)]
         quiet: bool,
     },
@@ -228,10 +232,11 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             manifest,
             report_only,
             jobs,
+            only,
             quiet,
         } => {
-            let done =
-                keelsim::sweep::run(&manifest, &control(quiet), !report_only, jobs).map_err(|e| anyhow::anyhow!(e))?;
+            let done = keelsim::sweep::run(&manifest, &control(quiet), !report_only, jobs, &only)
+                .map_err(|e| anyhow::anyhow!(e))?;
             eprintln!("keelsim sweep: {} cases finished", done.len());
             Ok(())
         }

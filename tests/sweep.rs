@@ -35,7 +35,7 @@ name = "r1"
 scenario = "tiny.toml"
 "#,
     );
-    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 2).unwrap();
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 2, &[]).unwrap();
     assert_eq!(done.len(), 2);
     for f in &done {
         let s = &f.summary;
@@ -65,7 +65,7 @@ scenario = "tiny.toml"
             .unwrap()
     };
     let before: Vec<_> = done.iter().map(stamp).collect();
-    let again = keelsim::sweep::run(&manifest, &Control::default(), true, 1).unwrap();
+    let again = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
     assert_eq!(again.iter().map(stamp).collect::<Vec<_>>(), before);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -89,7 +89,13 @@ scenario = "tiny.toml"
 overrides = { rubble = { seed = 6 } }
 "#,
     );
-    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1).unwrap();
+    // In pieces: first only rubble "a" (its cases run, "b" is not even generated), then the rest.
+    let first = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &["a".to_string()]).unwrap();
+    assert_eq!(first.iter().map(|f| f.case.rubble.as_str()).collect::<Vec<_>>(), ["a", "a"]);
+    assert!(!dir.join("runs/b").exists());
+    let unknown = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &["c".to_string()]);
+    assert!(unknown.is_err_and(|e| e.contains("--only c") && e.contains("a, b")));
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
     assert_eq!(done.len(), 4);
     // Two different rubbles: the seed override took effect.
     let h: Vec<f64> = done.iter().map(|f| f.summary.h_delta0_m).collect();
@@ -129,7 +135,7 @@ name = "dt_half"
 overrides = { numerics = { dt_s = 1.0e-4 }, punch = { resettle_s = 0.05 } }
 "#,
     );
-    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1).unwrap();
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
     assert_eq!(done.len(), 2);
     assert_eq!(done[1].summary.dt_s, 1e-4);
     let md = std::fs::read_to_string(dir.join("to.md")).unwrap();

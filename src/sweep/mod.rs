@@ -302,8 +302,25 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
 /// with a native one). Each case is deterministic, so the results do not depend on `jobs`.
 /// The results table and the report are rewritten after every finished case. With
 /// `run_missing = false` nothing is run: the table and report of what is finished are written.
-pub fn run(manifest_path: &Path, ctl: &Control, run_missing: bool, jobs: usize) -> Result<Vec<Finished>, String> {
+/// A non-empty `only` restricts what is run to the cases of those rubbles (to run a long
+/// ensemble in pieces, one rubble at a time); the table and report still cover every finished
+/// case.
+pub fn run(
+    manifest_path: &Path,
+    ctl: &Control,
+    run_missing: bool,
+    jobs: usize,
+    only: &[String],
+) -> Result<Vec<Finished>, String> {
     let m = Manifest::load(manifest_path)?;
+    if let Some(bad) = only.iter().find(|o| !m.rubbles.iter().any(|r| &r.name == *o)) {
+        let names: Vec<_> = m.rubbles.iter().map(|r| r.name.as_str()).collect();
+        return Err(format!(
+            "{}: --only {bad}: no such rubble; the manifest lists {}",
+            manifest_path.display(),
+            names.join(", ")
+        ));
+    }
     let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let root = base.clone();
     let cases = m.cases(&root);
@@ -341,7 +358,7 @@ pub fn run(manifest_path: &Path, ctl: &Control, run_missing: bool, jobs: usize) 
             }));
         } else {
             slots.push(None);
-            if run_missing {
+            if run_missing && (only.is_empty() || only.contains(&c.rubble)) {
                 missing.push(i);
             }
         }
