@@ -203,14 +203,14 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let _ = writeln!(md, "## The runs\n");
     let _ = writeln!(
         md,
-        "| rubble | μ | blocks | h_δ0 (m) | porosity | F_MAX (kN) | plateau reached | τ_δ0 (kPa) | punch wall (s) |"
+        "| rubble | μ | blocks | h_δ0 (m) | porosity | F_MAX (kN) | plateau reached | τ_δ0 (kPa) |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for r in &base {
         let s = &r.summary;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.2} | {:.3} | {} | {} | {} | {:.0} |",
+            "| {} | {} | {} | {:.2} | {:.3} | {} | {} | {} |",
             r.case.rubble,
             r.case.friction,
             s.blocks,
@@ -219,10 +219,100 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             s.f_max_n.map_or("–".into(), |f| format!("{:.1}", f / 1e3)),
             s.plateau_reached.map_or("–".into(), |b| b.to_string()),
             s.tau_delta0_pa.map_or("–".into(), kpa),
-            s.punch.as_ref().map_or(f64::NAN, |p| p.wall_time_s)
         );
     }
+    compute_section(&mut md, root, m, &base);
     std::fs::write(root.join(format!("{}.md", m.name)), md).map_err(|e| e.to_string())
+}
+
+/// Steps of a phase against the steps its simulated time needs: a record resumed before wall
+/// time was carried across the legs of a run kept only its last leg's steps and wall time.
+/// Returns the fraction recorded (1 for a whole record).
+fn recorded_fraction(steps: u64, simulated_s: f64, dt_s: f64) -> f64 {
+    if simulated_s <= 0.0 || dt_s <= 0.0 {
+        return 1.0;
+    }
+    (steps as f64 * dt_s / simulated_s).min(1.0)
+}
+
+/// Simulated duration of a finished punch (s), from the last row of its force record.
+fn punch_duration_s(dir: &Path, start_time: f64) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join("force.csv")).ok()?;
+    let last = text.lines().last()?;
+    let t: f64 = last.split(',').nth(1)?.parse().ok()?;
+    Some(t - start_time)
+}
+
+/// The generation record of rubble entry `r`: from its generation folder, or for a given rubble
+/// from the run folder the rubble was saved in.
+fn generation_of(root: &Path, r: &super::RubbleEntry) -> Option<crate::punch::GenerationOutcome> {
+    let folder = match &r.rubble {
+        Some(p) => root.join(p).parent()?.to_path_buf(),
+        None => root.join("runs").join(&r.name).join("generate"),
+    };
+    let rec: crate::experiment::ExperimentRecord =
+        serde_json::from_str(&std::fs::read_to_string(folder.join("experiment.json")).ok()?).ok()?;
+    rec.generation
+}
+
+/// "## Compute": the wall time of each rubble's generation and punches, and in all; records
+/// that kept only their last leg are marked as lower bounds, with the steps they cover.
+fn compute_section(md: &mut String, root: &Path, m: &Manifest, base: &[&Finished]) {
+    let _ = writeln!(md, "\n## Compute\n");
+    let _ = writeln!(
+        md,
+        "Wall time on the machine that ran them (2 cores, shared with other work). \"≥\" marks a \
+         record that kept only the last leg of a run resumed over several sessions (written \
+         before the wall time was carried across legs): it is a lower bound, and the share of \
+         the steps it covers is given.\n"
+    );
+    let _ = writeln!(md, "| rubble | blocks | generation (min) | punches | punch wall (min) |");
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    let mut total = 0.0;
+    let mut any_partial = false;
+    let mut fmt = |wall_s: f64, frac: f64| {
+        total += wall_s;
+        if frac < 0.98 {
+            any_partial = true;
+            format!("≥ {:.0} ({:.0} % of the steps)", wall_s / 60.0, 100.0 * frac)
+        } else {
+            format!("{:.0}", wall_s / 60.0)
+        }
+    };
+    for r in &m.rubbles {
+        let runs: Vec<&&Finished> = base.iter().filter(|f| f.case.rubble == r.name).collect();
+        let Some(first) = runs.first() else { continue };
+        let dt = first.summary.dt_s;
+        let gen = generation_of(root, r)
+            .map(|g| fmt(g.wall_time_s, recorded_fraction(g.steps, g.simulated_time, dt)))
+            .unwrap_or_else(|| "–".into());
+        let punches: Vec<String> = runs
+            .iter()
+            .filter_map(|f| {
+                let p = f.summary.punch.as_ref()?;
+                let sim = punch_duration_s(&f.case.dir, p.start_time).unwrap_or(0.0);
+                Some(format!(
+                    "μ {}: {}",
+                    f.case.friction,
+                    fmt(p.wall_time_s, recorded_fraction(p.steps, sim, f.summary.dt_s))
+                ))
+            })
+            .collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {gen} | {} | {} |",
+            r.name,
+            first.summary.blocks,
+            runs.len(),
+            punches.join("; ")
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nIn all {}{:.1} h of wall time for the finished runs above.",
+        if any_partial { "≥ " } else { "" },
+        total / 3600.0
+    );
 }
 
 #[cfg(test)]
@@ -239,5 +329,13 @@ mod tests {
         let (m, sd, ci) = mean_sd_ci(&[4.0]);
         assert!(m == 4.0 && sd.is_nan() && ci.is_nan());
         assert_eq!(t975(100), 1.96);
+    }
+
+    #[test]
+    fn a_record_of_the_last_leg_only_is_told_apart() {
+        // 11 s of punch at Δt = 2e-4 s is 55 000 steps.
+        assert_eq!(recorded_fraction(55_000, 11.0, 2e-4), 1.0);
+        assert!((recorded_fraction(17_600, 11.0, 2e-4) - 0.32).abs() < 1e-12);
+        assert_eq!(recorded_fraction(10, 0.0, 2e-4), 1.0);
     }
 }
