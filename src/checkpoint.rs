@@ -50,6 +50,9 @@ pub struct SavedState {
     pub boundaries: Vec<Boundary>,
     pub boundary_force: Vec<[f64; 3]>,
     pub boundary_torque: Vec<[f64; 3]>,
+    /// Blocks held fixed (`World::fix_blocks`); empty: every block moves.
+    #[serde(default)]
+    pub fixed: Vec<bool>,
     /// Free-form data of the phase that wrote it (e.g. the punch's progress).
     pub phase: serde_json::Value,
 }
@@ -93,6 +96,7 @@ impl SavedState {
             boundaries: w.boundaries.clone(),
             boundary_force: w.boundary_force.iter().map(a3).collect(),
             boundary_torque: w.boundary_torque.iter().map(a3).collect(),
+            fixed: w.fixed_mask().to_vec(),
             phase,
         }
     }
@@ -148,6 +152,8 @@ impl SavedState {
         let pf = self.bodies.iter().map(|sb| Vector3::from(sb.pending_force)).collect();
         let pt = self.bodies.iter().map(|sb| Vector3::from(sb.pending_torque)).collect();
         w.restore_pending_forces(pf, pt)?;
+        // Fixing zeroes the state of fixed blocks, which the saved state already has zeroed.
+        w.fix_blocks(self.fixed.clone())?;
         Ok(w)
     }
 

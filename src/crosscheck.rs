@@ -430,6 +430,17 @@ impl PunchEngine for RapierScene {
         self.check_stability()
     }
 
+    /// Fixed blocks become rapier fixed bodies (rapier, too, skips contacts between two of
+    /// them); the mirror keeps the mask for the records.
+    fn fix_blocks(&mut self, mask: Vec<bool>) -> Result<(), String> {
+        for (j, &h) in self.blocks.iter().enumerate() {
+            if mask.get(j).copied().unwrap_or(false) {
+                self.physics.bodies[h].set_body_type(rapier3d_f64::prelude::RigidBodyType::Fixed, true);
+            }
+        }
+        self.mirror.fix_blocks(mask)
+    }
+
     fn boundary_force(&self, k: usize) -> Vector3<f64> {
         self.boundary_force[k]
     }

@@ -57,6 +57,20 @@ pub struct PunchSettings {
     pub cone_angles_deg: Vec<f64>,
     /// Re-settling time when the punch's numerics differ from the rubble's (s).
     pub resettle: f64,
+    /// Far field held fixed: blocks whose centroid is farther than this from the indenter's
+    /// axis when the punch starts do not move (m). None: every block moves.
+    pub active_radius: Option<f64>,
+}
+
+/// The far-field mask of `punch.active_radius_m`: block j is fixed when its centroid's
+/// horizontal distance from the indenter axis (the y axis), r_j = √(x_j² + z_j²), exceeds
+/// `radius`.
+pub fn far_field_mask(w: &World, radius: f64) -> Vec<bool> {
+    w.bodies
+        .position
+        .iter()
+        .map(|c| (c.x * c.x + c.z * c.z).sqrt() > radius)
+        .collect()
 }
 
 /// Gives a saved rubble the punch scenario's numerics when they differ from those it was
@@ -399,6 +413,10 @@ pub struct PunchAccumulator {
     pub next_record: usize,
     pub next_snapshot: usize,
     pub next_field: usize,
+    /// Face–element clippings done by the native contact kernel so far (its work, counted
+    /// the same on any machine; 0 for the rapier model).
+    #[serde(default)]
+    pub element_pair_tests: u64,
     pub snapshots: Vec<(String, f64)>,
 }
 
@@ -421,6 +439,16 @@ pub struct PunchOutcome {
     /// The native numerics of the punch (absent in records written before it was kept).
     #[serde(default)]
     pub numerics: Option<Numerics>,
+    /// `punch.active_radius_m` and the number of blocks it held fixed.
+    #[serde(default)]
+    pub active_radius_m: Option<f64>,
+    #[serde(default)]
+    pub fixed_blocks: usize,
+    /// Face–element clippings of the native contact kernel over the punch: the work of the
+    /// punch independent of the machine and its load (0 for rapier and for records written
+    /// before it was counted).
+    #[serde(default)]
+    pub element_pair_tests: u64,
 }
 
 /// World vertices of every block.
@@ -446,6 +474,9 @@ pub trait PunchEngine {
     fn friction(&self) -> f64;
     /// Whether `checkpoint` can save a state that `keelsim resume` continues.
     fn resumable(&self) -> bool;
+    /// Holds the blocks with `mask[j]` fixed for the rest of the run (see
+    /// `World::fix_blocks`).
+    fn fix_blocks(&mut self, mask: Vec<bool>) -> Result<(), String>;
 }
 
 impl PunchEngine for World {
@@ -469,6 +500,9 @@ impl PunchEngine for World {
     }
     fn resumable(&self) -> bool {
         true
+    }
+    fn fix_blocks(&mut self, mask: Vec<bool>) -> Result<(), String> {
+        World::fix_blocks(self, mask)
     }
 }
 
@@ -514,6 +548,10 @@ pub fn punch<E: PunchEngine>(
             motion.start_time = start_time;
             motion.max_displacement = p.delta_max;
         }
+        if let Some(r) = p.active_radius {
+            let mask = far_field_mask(e.scene(), r);
+            e.fix_blocks(mask).map_err(PhaseError::Io)?;
+        }
     }
     let delta_of = |w: &World| match &w.boundaries[k].kind {
         BoundaryKind::Indenter { motion, .. } => motion.displacement_and_speed(w.time).0,
@@ -549,6 +587,7 @@ pub fn punch<E: PunchEngine>(
         acc.sum_sheet += sheet.map_or(0.0, |s| e.boundary_force(s).y);
         acc.sum_walls += walls.iter().map(|&i| e.boundary_force(i).norm()).sum::<f64>();
         acc.samples += 1;
+        acc.element_pair_tests += e.scene().stats.tested_element_pairs;
         let w = e.scene();
         let delta = delta_of(w);
         let threshold = (acc.next_record + 1) as f64 * p.record_interval;
@@ -638,5 +677,8 @@ pub fn punch<E: PunchEngine>(
         wall_time_s: wall_before + wall.elapsed().as_secs_f64(),
         friction: e.friction(),
         numerics: Some(w.numerics),
+        active_radius_m: p.active_radius,
+        fixed_blocks: w.fixed_mask().iter().filter(|&&f| f).count(),
+        element_pair_tests: acc.element_pair_tests,
     })
 }

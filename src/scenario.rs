@@ -138,6 +138,11 @@ pub struct PunchSection {
     /// with (Δt, s, c, …: a speed–accuracy study), the rubble first re-settles with the new
     /// numerics for this long, indenter held (s). Default 0.5.
     pub resettle_s: Option<f64>,
+    /// Far field held fixed during the punch (m): blocks whose centroid is farther than this
+    /// from the indenter axis when the punch starts do not move, and their contacts with each
+    /// other are not evaluated. Must exceed the indenter radius. Default: none (every block
+    /// moves). `validation/tradeoff.md` measures what it does to τ_δ0 and to the cost.
+    pub active_radius_m: Option<f64>,
 }
 
 /// `[rapier]`: numerics of the rapier cross-check (`keelsim punch --engine rapier`). The defaults come
@@ -843,6 +848,20 @@ impl Scenario {
             field_deltas,
             cone_angles_deg,
             resettle: c.non_negative("punch.resettle_s", p.resettle_s.unwrap_or(0.5))?,
+            active_radius: match p.active_radius_m {
+                None => None,
+                Some(r) => {
+                    let radius = self.indenter.as_ref().map_or(0.0, |i| i.diameter_m / 2.0);
+                    if !(r.is_finite() && r > radius) {
+                        return Err(c.err(
+                            "punch.active_radius_m",
+                            r,
+                            &format!("must be a length (m) above the indenter radius {radius} m"),
+                        ));
+                    }
+                    Some(r)
+                }
+            },
         }))
     }
 

@@ -117,6 +117,8 @@ pub struct World {
     pub faces: FaceSet,
     /// Water drag, on while a rubble is generated, off for the punch (SPEC §2.5).
     pub drag: Option<WaterDrag>,
+    /// Blocks held fixed (see `fix_blocks`); empty: every block moves.
+    fixed: Vec<bool>,
     buoyancy: Vec<Vector3<f64>>,
     face_area: Vec<f64>,
     neighbours: NeighbourList,
@@ -225,6 +227,7 @@ impl World {
             stats: StepStats::default(),
             faces: FaceSet::Boundary,
             drag: None,
+            fixed: Vec::new(),
             face_area: bodies_face_area,
             buoyancy: buoy,
             neighbours: NeighbourList::new(numerics.neighbour_margin),
@@ -269,6 +272,42 @@ impl World {
         self.critical_step = est;
         self.numerics = numerics;
         Ok(())
+    }
+
+    /// Holds the blocks with `mask[j]` fixed: a far field the scene does not need to move
+    /// (`punch.active_radius_m`). A fixed block keeps its pose, has no velocity, and no net
+    /// load acts on it; the contacts of two fixed blocks are not evaluated (they would move
+    /// nothing), while a fixed block's contacts with moving blocks and boundaries are, so the
+    /// moving blocks feel it as a rigid support. An empty mask frees every block.
+    pub fn fix_blocks(&mut self, mask: Vec<bool>) -> Result<(), String> {
+        if !mask.is_empty() && mask.len() != self.bodies.len() {
+            return Err(format!(
+                "a mask of {} blocks for a world of {}",
+                mask.len(),
+                self.bodies.len()
+            ));
+        }
+        self.fixed = mask;
+        for j in 0..self.bodies.len() {
+            if self.is_fixed(j) {
+                self.bodies.velocity[j] = Vector3::zeros();
+                self.bodies.angular_momentum[j] = Vector3::zeros();
+                self.total_force[j] = Vector3::zeros();
+                self.total_torque[j] = Vector3::zeros();
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether block j is held fixed.
+    #[inline]
+    pub fn is_fixed(&self, j: usize) -> bool {
+        self.fixed.get(j).copied().unwrap_or(false)
+    }
+
+    /// The fixed-block mask (empty: every block moves).
+    pub fn fixed_mask(&self) -> &[bool] {
+        &self.fixed
     }
 
     /// The contact law of block–block contacts.
@@ -350,7 +389,11 @@ impl World {
                 .pairs()
                 .par_iter()
                 .map_init(PairScratch::default, |scratch, &(i, j)| {
-                    block_pair(&law, &this.view(i as usize), &this.view(j as usize), faces, scratch)
+                    let (i, j) = (i as usize, j as usize);
+                    if this.is_fixed(i) && this.is_fixed(j) {
+                        return PairWrench::default();
+                    }
+                    block_pair(&law, &this.view(i), &this.view(j), faces, scratch)
                 })
                 .collect_into_vec(&mut results);
         }
@@ -436,6 +479,10 @@ impl World {
                 self.total_force[j] += f;
                 self.total_torque[j] += t;
             }
+        }
+        for (j, _) in self.fixed.iter().enumerate().filter(|(_, &f)| f) {
+            self.total_force[j] = Vector3::zeros();
+            self.total_torque[j] = Vector3::zeros();
         }
         self.stats = stats;
     }

@@ -1,5 +1,6 @@
 //! Floating equilibrium under the level ice (SPEC §2.5): a block, and a column of blocks,
-//! come to rest with the sheet carrying exactly their buoyancy.
+//! come to rest with the sheet carrying exactly their buoyancy; and a column whose top is
+//! held fixed (the far field of `punch.active_radius_m`).
 
 mod common;
 use common::*;
@@ -41,9 +42,9 @@ fn floating_block_equilibrium() {
     assert!(w.bodies.velocity[0].norm() < 1e-9);
 }
 
-#[test]
-fn column_of_blocks_at_rest_loads_the_sheet_with_their_buoyancy() {
-    // Five 0.2 m blocks of different sizes stacked under the sheet, released 1 mm apart.
+/// Five 0.2 m blocks of different sizes stacked under the sheet, released 1 mm apart; returns
+/// the world and their total buoyancy (N).
+fn column_under_sheet() -> (World, f64) {
     let numerics = Numerics {
         dt: 1e-4,
         ..Numerics::default()
@@ -60,7 +61,7 @@ fn column_of_blocks_at_rest_loads_the_sheet_with_their_buoyancy() {
         .map(|i| at_rest(i as u32, Vector3::new(0.0, -0.1 - 0.201 * i as f64, 0.0)))
         .collect();
     let total: f64 = sizes.iter().map(|s| buoyancy_of(s[0] * s[1] * s[2])).sum();
-    let mut w = World::new(
+    let w = World::new(
         shapes,
         &inits,
         vec![Boundary::sheet(0.0, 0.0, 64)],
@@ -68,6 +69,12 @@ fn column_of_blocks_at_rest_loads_the_sheet_with_their_buoyancy() {
         numerics,
     )
     .unwrap();
+    (w, total)
+}
+
+#[test]
+fn column_of_blocks_at_rest_loads_the_sheet_with_their_buoyancy() {
+    let (mut w, total) = column_under_sheet();
     advance(&mut w, 10_000);
     let sheet = w.boundary_force[0].y;
     assert!(
@@ -75,4 +82,49 @@ fn column_of_blocks_at_rest_loads_the_sheet_with_their_buoyancy() {
         "sheet force {sheet} N vs N × buoyancy {total} N"
     );
     assert!(w.kinetic_energy() < 1e-9, "still moving: {} J", w.kinetic_energy());
+}
+
+/// `punch.active_radius_m`'s far field: the settled column with its top two blocks held
+/// fixed. The fixed blocks do not move at all; the pair of two fixed blocks is no longer
+/// evaluated; the free blocks below stay in the equilibrium they had (the fixed block above
+/// them is a rigid support in the same place), and the sheet still carries the column's
+/// buoyancy through the fixed top block, whose contact with it is evaluated as before.
+/// A checkpoint keeps the mask: the restored world steps bitwise as the original.
+#[test]
+fn fixed_far_field_blocks_hold_still_and_support_the_free_ones() {
+    let (mut w, total) = column_under_sheet();
+    advance(&mut w, 10_000);
+    let pairs_before = w.stats.active_block_pairs;
+    let settled: Vec<_> = w.bodies.position.clone();
+    w.fix_blocks(vec![true, true, false, false, false]).unwrap();
+    assert!(w.fix_blocks(vec![true]).is_err(), "a mask of the wrong length is refused");
+    advance(&mut w, 2_000);
+    for j in 0..2 {
+        assert_eq!(w.bodies.position[j], settled[j], "fixed block {j} moved");
+        assert_eq!(w.bodies.velocity[j], Vector3::zeros());
+    }
+    // The column had four touching block pairs; the fixed pair (0, 1) is skipped.
+    assert_eq!((pairs_before, w.stats.active_block_pairs), (4, 3));
+    for j in 2..5 {
+        // Settled to ~1e-9 J before; a free block drifts by less than a micrometre.
+        assert!((w.bodies.position[j] - settled[j]).norm() < 1e-6, "free block {j} moved");
+    }
+    let sheet = w.boundary_force[0].y;
+    assert!(
+        (sheet - total).abs() <= 1e-3 * total,
+        "sheet force {sheet} N vs N × buoyancy {total} N"
+    );
+    assert!(w.kinetic_energy() < 1e-9, "still moving: {} J", w.kinetic_energy());
+
+    let saved = keelsim::checkpoint::SavedState::capture(&w, "checkpoint", serde_json::Value::Null);
+    let text = serde_json::to_string(&saved).unwrap();
+    let mut back = serde_json::from_str::<keelsim::checkpoint::SavedState>(&text)
+        .unwrap()
+        .restore()
+        .unwrap();
+    assert_eq!(back.fixed_mask(), w.fixed_mask());
+    advance(&mut w, 50);
+    advance(&mut back, 50);
+    assert_eq!(back.bodies.position, w.bodies.position);
+    assert_eq!(back.bodies.velocity, w.bodies.velocity);
 }

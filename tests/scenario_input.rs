@@ -167,3 +167,22 @@ fn bad_rapier_numerics_name_the_key_and_what_is_allowed() {
         .unwrap();
     assert_eq!(ok.substeps, 3);
 }
+
+#[test]
+fn a_far_field_radius_inside_the_indenter_is_refused() {
+    let text = |r: f64| {
+        GOOD.replace("[sheet]", "[sheet]\n[indenter]\ndiameter_m = 2.0\nbottom_y_m = -0.05")
+            + &format!("\n[punch]\nactive_radius_m = {r}\n")
+    };
+    let settings = |r: f64| {
+        Scenario::parse(&text(r), "case.toml")
+            .unwrap()
+            .punch_settings("case.toml")
+    };
+    let e = settings(0.8).unwrap_err().to_string();
+    assert!(
+        e.contains("case.toml") && e.contains("punch.active_radius_m") && e.contains("0.8") && e.contains("indenter radius 1 m"),
+        "{e}"
+    );
+    assert_eq!(settings(3.0).unwrap().unwrap().active_radius, Some(3.0));
+}
