@@ -114,8 +114,9 @@ overrides = { rubble = { seed = 6 } }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A speed–accuracy study on the tiny rubble: the base numerics against a halved Δt; the
-/// report measures the error against the finer variant and picks by its rule.
+/// A speed–accuracy study on the tiny rubble: the base numerics against a halved Δt and a
+/// fixed far field; the report measures the error against the finer variant and picks by its
+/// rule.
 #[test]
 fn tradeoff_sweep_measures_error_and_cost_on_a_tiny_rubble() {
     let (dir, manifest) = sweep_folder(
@@ -133,11 +134,22 @@ name = "base"
 [[variants]]
 name = "dt_half"
 overrides = { numerics = { dt_s = 1.0e-4 }, punch = { resettle_s = 0.05 } }
+[[variants]]
+name = "active_0p8m"
+overrides = { punch = { active_radius_m = 0.8 } }
 "#,
     );
     let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
-    assert_eq!(done.len(), 2);
+    assert_eq!(done.len(), 3);
     assert_eq!(done[1].summary.dt_s, 1e-4);
+    // The far field: some of the 16 blocks (centroids beyond 0.8 m of the axis in a 3 m
+    // pool) held fixed, the others moving; the kernel's work is counted in both. (Whether
+    // it is smaller depends on the scene: here the few moving blocks are pressed harder into
+    // the fixed ones, so the remaining contacts clip more.)
+    let (full, far) = (done[0].summary.punch.as_ref().unwrap(), done[2].summary.punch.as_ref().unwrap());
+    assert!(far.fixed_blocks > 0 && far.fixed_blocks < 16, "{far:?}");
+    assert_eq!(full.fixed_blocks, 0);
+    assert!(far.element_pair_tests > 0 && full.element_pair_tests > 0);
     let md = std::fs::read_to_string(dir.join("to.md")).unwrap();
     let row = md
         .lines()

@@ -17,6 +17,7 @@
 //! rubble = "quick_case/rubble.json"      # optional: punch this saved rubble instead of generating
 //! overrides = { rubble = { seed = 2 } }   # optional: scenario keys replaced for this rubble
 //! existing_runs = { "0.3" = "runs/x" }    # optional: a native punch of this rubble already run
+//! reference_variant = "base"              # tradeoff only, optional: this rubble's own reference
 //!
 //! [[variants]]                            # optional; without any, one variant "base"
 //! name = "dt_half"
@@ -79,6 +80,11 @@ pub struct RubbleEntry {
     /// the base native case of that μ is that folder instead of a new one.
     #[serde(default)]
     pub existing_runs: std::collections::BTreeMap<String, PathBuf>,
+    /// Tradeoff report: the variant of this rubble its other variants are measured against
+    /// (default: the manifest's `reference_variant`, of this rubble if it has one, else of
+    /// the first rubble that has it).
+    #[serde(default)]
+    pub reference_variant: Option<String>,
 }
 
 /// One numerical variant of the punches.
@@ -496,6 +502,8 @@ pub fn write_results(path: &Path, rows: &[Finished]) -> Result<(), String> {
         "punch_simulated_s",
         "punch_wall_s",
         "wall_s_per_simulated_s",
+        "fixed_blocks",
+        "element_pair_tests",
     ])
     .map_err(|e| e.to_string())?;
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
@@ -524,6 +532,8 @@ pub fn write_results(path: &Path, rows: &[Finished]) -> Result<(), String> {
             } else {
                 String::new()
             },
+            s.punch.as_ref().map_or(0, |p| p.fixed_blocks).to_string(),
+            s.punch.as_ref().map_or(0, |p| p.element_pair_tests).to_string(),
         ])
         .map_err(|e| e.to_string())?;
     }

@@ -48,6 +48,32 @@ fn kpa(v: f64) -> String {
     }
 }
 
+/// Whether the means rise with μ, over the μ that have finished runs (and which have none).
+fn rise_verdict(mus: &[f64], means: &[f64]) -> String {
+    let have: Vec<(f64, f64)> = mus
+        .iter()
+        .zip(means)
+        .filter(|(_, m)| m.is_finite())
+        .map(|(&mu, &m)| (mu, m))
+        .collect();
+    if have.len() < 2 {
+        return "not enough finished runs to tell".into();
+    }
+    let rises = have.windows(2).all(|w| w[1].1 > w[0].1);
+    let list = |v: &[f64]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ");
+    let verdict = if rises { "reproduced" } else { "not reproduced" };
+    let missing: Vec<f64> = mus.iter().zip(means).filter(|(_, m)| !m.is_finite()).map(|(&mu, _)| mu).collect();
+    if missing.is_empty() {
+        verdict.into()
+    } else {
+        format!(
+            "{verdict} over μ = {} (μ = {} has no finished run yet)",
+            list(&have.iter().map(|h| h.0).collect::<Vec<_>>()),
+            list(&missing)
+        )
+    }
+}
+
 /// Writes `<root>/<name>.md` and its pictures.
 pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &str) -> Result<(), String> {
     let base: Vec<&Finished> = rows
@@ -102,19 +128,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             reference.map_or("–".into(), |r| r.2.to_string()),
         );
     }
-    let finite: Vec<f64> = means.iter().cloned().filter(|x| x.is_finite()).collect();
-    let rises = finite.len() == means.len() && finite.windows(2).all(|w| w[1] > w[0]);
-    let _ = writeln!(
-        md,
-        "\nRise of τ̄_δ0 with μ: {}.\n",
-        if finite.len() < 2 {
-            "not enough finished runs to tell"
-        } else if rises {
-            "reproduced"
-        } else {
-            "not reproduced"
-        }
-    );
+    let _ = writeln!(md, "\nRise of τ̄_δ0 with μ: {}.\n", rise_verdict(&mus, &means));
 
     // Pictures.
     let by_mu = |f: &dyn Fn(&Finished) -> Option<(f64, f64)>| -> Vec<Series> {
@@ -329,6 +343,18 @@ mod tests {
         let (m, sd, ci) = mean_sd_ci(&[4.0]);
         assert!(m == 4.0 && sd.is_nan() && ci.is_nan());
         assert_eq!(t975(100), 1.96);
+    }
+
+    #[test]
+    fn the_rise_with_mu_is_judged_over_the_mu_that_have_runs() {
+        let mus = [0.1, 0.3, 0.6];
+        assert_eq!(rise_verdict(&mus, &[1.0, 1.2, 1.4]), "reproduced");
+        assert_eq!(rise_verdict(&mus, &[1.0, 1.2, 1.1]), "not reproduced");
+        assert_eq!(
+            rise_verdict(&mus, &[1.0, 1.2, f64::NAN]),
+            "reproduced over μ = 0.1, 0.3 (μ = 0.6 has no finished run yet)"
+        );
+        assert_eq!(rise_verdict(&mus, &[1.0, f64::NAN, f64::NAN]), "not enough finished runs to tell");
     }
 
     #[test]
