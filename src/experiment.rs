@@ -49,6 +49,10 @@ pub struct ExperimentRecord {
     pub engine: Option<String>,
     #[serde(default)]
     pub rapier: Option<crate::crosscheck::RapierSettings>,
+    /// The generated rubble's keel (h, h_δ0, porosity), where the scenario has a pool and an
+    /// indenter to measure it by.
+    #[serde(default)]
+    pub keel: Option<crate::report::KeelGeometry>,
 }
 
 fn other(e: impl std::fmt::Display) -> ExperimentError {
@@ -147,6 +151,7 @@ fn continue_plan(
         }
         record.generation = Some(out);
         record.rubble = Some(rubble_path.clone());
+        record.keel = crate::report::keel_of(&world, &scenario, name).ok();
         save_record(dir, &record)?;
     }
     if matches!(plan, Plan::Generate) {

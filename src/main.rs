@@ -99,7 +99,8 @@ enum Command {
         #[arg(long, short, default_value = "validation")]
         out: PathBuf,
     },
-    /// (Re)write the report of a finished punch run folder: summary.json, CSVs, SVGs.
+    /// (Re)write the report of a finished punch run folder: summary.json, CSVs, SVGs; of a
+    /// `generate` folder: the rubble's keel (h, h_δ0, porosity), kept in its experiment.json.
     Analyse { dir: PathBuf },
     /// Continue an interrupted run from DIR/checkpoint.json.
     Resume {
@@ -181,6 +182,12 @@ fn report(record: &ExperimentRecord, dir: &std::path::Path) {
             g.simulated_time, g.steps, g.wall_time_s, g.settled, g.final_rms_speed
         );
     }
+    if let (Some(k), None) = (&record.keel, &record.punch) {
+        eprintln!(
+            "keelsim: rubble: {} blocks, h = {:.3} m, h_δ0 = {:.3} m, porosity = {:.3}",
+            k.blocks, k.h_m, k.h_delta0_m, k.porosity
+        );
+    }
     if let Some(p) = &record.punch {
         eprintln!(
             "keelsim: punch ({} engine, μ = {}): {} steps, {:.1} s wall",
@@ -260,8 +267,14 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Analyse { dir } => {
-            let s = keelsim::report::analyse(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
-            println!("{}", serde_json::to_string_pretty(&s)?);
+            let generated_only = !dir.join("force.csv").exists() && dir.join("rubble.json").exists();
+            if generated_only {
+                let k = keelsim::report::analyse_rubble(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+                println!("{}", serde_json::to_string_pretty(&k)?);
+            } else {
+                let s = keelsim::report::analyse(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+                println!("{}", serde_json::to_string_pretty(&s)?);
+            }
             Ok(())
         }
         Command::Resume { dir, quiet } => {

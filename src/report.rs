@@ -126,6 +126,71 @@ fn flat(v: &[Vec<[f64; 3]>]) -> Vec<[f64; 3]> {
 }
 
 /// Analyses the run folder `dir` and writes the report files into it.
+/// The keel of a rubble by the SPEC §4 rules: thickness h, thickness under the indenter h_δ0,
+/// porosity η_r and ice volume.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct KeelGeometry {
+    pub blocks: usize,
+    /// h (m): the mean keel thickness below the sheet (`analysis::keel_thickness`).
+    pub h_m: f64,
+    /// h_δ0 (m): the mean thickness under the indenter, below its initial bottom.
+    pub h_delta0_m: f64,
+    /// η_r = (V_r − V_i) / V_r (–).
+    pub porosity: f64,
+    /// V_i (m³).
+    pub ice_volume_m3: f64,
+    /// Column size of the keel-bottom rule (m).
+    pub keel_cell_m: f64,
+}
+
+/// The keel geometry of `rubble` in the scene of scenario `sc` (named `name` in messages):
+/// its pool, sheet and indenter.
+pub fn keel_of(rubble: &World, sc: &Scenario, name: &str) -> Result<KeelGeometry, String> {
+    let ind = sc
+        .indenter
+        .as_ref()
+        .ok_or_else(|| format!("{name}: the scenario has no [indenter]"))?;
+    let pool = sc
+        .pool
+        .as_ref()
+        .ok_or_else(|| format!("{name}: the scenario has no [pool]"))?
+        .side_m;
+    let sheet_y = sc.sheet.as_ref().and_then(|s| s.bottom_y_m).unwrap_or(0.0);
+    let (d, delta0) = (ind.diameter_m, sheet_y - ind.bottom_y_m);
+    let keel = analysis::keel_thickness(&convex_blocks(rubble), pool, KEEL_CELL, sheet_y, d, delta0);
+    let ice: f64 = rubble
+        .bodies
+        .shape
+        .iter()
+        .map(|&s| rubble.shapes[s as usize].volume)
+        .sum();
+    Ok(KeelGeometry {
+        blocks: rubble.bodies.len(),
+        h_m: keel.h,
+        h_delta0_m: keel.h_delta0,
+        porosity: analysis::porosity(keel.h, pool, d, delta0, ice),
+        ice_volume_m3: ice,
+        keel_cell_m: keel.cell,
+    })
+}
+
+/// The keel of the rubble generated in `dir` (a `keelsim generate` folder): computed from its
+/// `rubble.json`, kept in its `experiment.json` and returned.
+pub fn analyse_rubble(dir: &Path) -> Result<KeelGeometry, String> {
+    let scen = dir.join("scenario.toml");
+    let text = std::fs::read_to_string(&scen).map_err(|e| format!("{}: {e}", scen.display()))?;
+    let name = scen.display().to_string();
+    let sc = Scenario::parse(&text, &name).map_err(err)?;
+    let path = dir.join("experiment.json");
+    let mut record: ExperimentRecord =
+        serde_json::from_str(&std::fs::read_to_string(&path).map_err(err)?).map_err(err)?;
+    let rubble = SavedState::load(&dir.join("rubble.json"))?.restore()?;
+    let keel = keel_of(&rubble, &sc, &name)?;
+    record.keel = Some(keel);
+    std::fs::write(&path, serde_json::to_string_pretty(&record).map_err(err)?).map_err(err)?;
+    Ok(keel)
+}
+
 pub fn analyse(dir: &Path) -> Result<Summary, String> {
     let text = std::fs::read_to_string(dir.join("scenario.toml"))
         .map_err(|e| format!("{}: {e}", dir.join("scenario.toml").display()))?;
@@ -147,21 +212,14 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     let phys = rubble.physics;
 
     // Keel geometry of the rubble as punched.
-    let blocks = convex_blocks(&rubble);
-    let keel = analysis::keel_thickness(&blocks, pool, KEEL_CELL, sheet_y, d, delta0);
-    let ice: f64 = rubble
-        .bodies
-        .shape
-        .iter()
-        .map(|&s| rubble.shapes[s as usize].volume)
-        .sum();
-    let eta = analysis::porosity(keel.h, pool, d, delta0, ice);
+    let keel = keel_of(&rubble, &sc, &name)?;
+    let (eta, ice) = (keel.porosity, keel.ice_volume_m3);
 
     // The force record.
     let (deltas, forces) = read_force(dir)?;
     let rule = PlateauRule::default();
     let plat = analysis::plateau(&deltas, &forces, &rule);
-    let tau = plat.map(|p| analysis::tau_delta0(p.f_max, d, keel.h_delta0));
+    let tau = plat.map(|p| analysis::tau_delta0(p.f_max, d, keel.h_delta0_m));
     let cones: Vec<(f64, f64)> = punch
         .cone_angles_deg
         .iter()
@@ -170,7 +228,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
                 a,
                 analysis::cone_buoyancy(
                     a.to_radians(),
-                    keel.h_delta0,
+                    keel.h_delta0_m,
                     d,
                     eta,
                     phys.water_density,
@@ -240,7 +298,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         }
         std::fs::write(dir.join(format!("keel_bottom_{tag}.csv")), csv).map_err(err)?;
         let fa = analysis::failure_angle(&prof, d, FAILURE_THRESHOLD);
-        let comp = analysis::compaction(&p0, &p, &bottom, d, sample.delta, keel.h_delta0);
+        let comp = analysis::compaction(&p0, &p, &bottom, d, sample.delta, keel.h_delta0_m);
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
         fa_csv.push_str(&format!(
             "{},{},{},{},{}\n",
@@ -395,9 +453,9 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         plateau_start_m: plat.map(|p| p.start),
         plateau_end_m: plat.map(|p| p.end),
         plateau_reached: plat.map(|p| p.reached),
-        keel_cell_m: keel.cell,
-        h_m: keel.h,
-        h_delta0_m: keel.h_delta0,
+        keel_cell_m: keel.keel_cell_m,
+        h_m: keel.h_m,
+        h_delta0_m: keel.h_delta0_m,
         porosity: eta,
         tau_delta0_pa: tau,
         cone_buoyancy_n: cones,

@@ -160,3 +160,40 @@ overrides = { punch = { active_radius_m = 0.8 } }
     assert!(dir.join("to_cost.svg").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Generations only (`report = "rubbles"`): two tiny seeds at the scenario's Δt and one of them
+/// again with a generation-only Δt; the report tabulates each keel, groups them by generation
+/// numerics and sets the seed's change beside the groups' spread.
+#[test]
+fn rubbles_sweep_generates_and_compares_generation_numerics() {
+    let (dir, manifest) = sweep_folder(
+        "gen",
+        r#"
+name = "gen"
+report = "rubbles"
+frictions = []
+[[rubbles]]
+name = "s5"
+scenario = "tiny.toml"
+[[rubbles]]
+name = "s6"
+scenario = "tiny.toml"
+overrides = { rubble = { seed = 6 } }
+[[rubbles]]
+name = "s5_dt3"
+scenario = "tiny.toml"
+overrides = { rubble = { dt_s = 3.0e-4 } }
+"#,
+    );
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
+    assert!(done.is_empty(), "no punches");
+    let csv = std::fs::read_to_string(dir.join("gen_results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    let md = std::fs::read_to_string(dir.join("gen.md")).unwrap();
+    assert!(md.contains("| 2e-4 | 1e7 | 2 |") && md.contains("| 3e-4 | 1e7 | 1 |"), "{md}");
+    assert!(md.contains("seed by seed (1 seed;"), "{md}");
+    // Each generation folder keeps its keel in experiment.json.
+    let rec = std::fs::read_to_string(dir.join("runs/s6/generate/experiment.json")).unwrap();
+    assert!(rec.contains("\"porosity\""), "{rec}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

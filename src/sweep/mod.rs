@@ -6,7 +6,8 @@
 //! A manifest (TOML, paths relative to it):
 //! ```toml
 //! name = "crosscheck"
-//! report = "crosscheck"          # "crosscheck", "table2", "tradeoff", or "none" (results only)
+//! report = "crosscheck"          # "crosscheck", "table2", "tradeoff", "rubbles" (generations
+//!                                 # only, no punch: frictions may be empty), or "none"
 //! reference_variant = "dt_half"   # tradeoff only: the variant errors are measured against
 //! frictions = [0.1, 0.3, 0.6]
 //! engines = ["native", "rapier"]
@@ -30,6 +31,7 @@
 //! `<manifest dir>/runs/<rubble>/<engine>-<variant>-mu<μ>`.
 
 pub mod crosscheck_report;
+pub mod rubbles_report;
 pub mod table2_report;
 pub mod tradeoff_report;
 
@@ -158,9 +160,9 @@ impl Manifest {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
         let m: Manifest = toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         let f = path.display();
-        if !["crosscheck", "table2", "tradeoff", "none"].contains(&m.report.as_str()) {
+        if !["crosscheck", "table2", "tradeoff", "rubbles", "none"].contains(&m.report.as_str()) {
             return Err(format!(
-                "{f}: report = \"{}\": allowed are \"crosscheck\", \"table2\", \"tradeoff\" and \"none\"",
+                "{f}: report = \"{}\": allowed are \"crosscheck\", \"table2\", \"tradeoff\", \"rubbles\" and \"none\"",
                 m.report
             ));
         }
@@ -182,7 +184,7 @@ impl Manifest {
                 return Err(format!("{f}: friction {mu}: must be in [0, 2]"));
             }
         }
-        if m.rubbles.is_empty() || m.frictions.is_empty() {
+        if m.rubbles.is_empty() || (m.frictions.is_empty() && m.report != "rubbles") {
             return Err(format!(
                 "{f}: needs at least one [[rubbles]] entry and one value in frictions"
             ));
@@ -329,10 +331,15 @@ pub fn run(
     }
     let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let root = base.clone();
+    let command = manifest_path.display().to_string();
+    if m.report == "rubbles" {
+        let done = rubbles_report::run(&m, &base, ctl, run_missing, only, &command)?;
+        say(&format!("{}: {} of {} rubbles generated", m.name, done.len(), m.rubbles.len()));
+        return Ok(Vec::new());
+    }
     let cases = m.cases(&root);
     say(&format!("{}: {} cases", m.name, cases.len()));
     let variants = m.variants();
-    let command = manifest_path.display().to_string();
     let write_all = |finished: &[Finished]| -> Result<(), String> {
         write_results(&root.join(format!("{}_results.csv", m.name)), finished)?;
         match m.report.as_str() {

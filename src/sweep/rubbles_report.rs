@@ -1,0 +1,241 @@
+//! The rubble report (`report = "rubbles"`): generations only, no punch. Every rubble of the
+//! manifest is generated (or its finished generation kept) and tabulated with its keel: h,
+//! h_δ0, porosity, and the generation's steps and wall time. Rubbles are grouped by their
+//! generation numerics (Δt and s while the rubble forms); each group gets its mean and spread
+//! over seeds, and each later group its seed-by-seed change from the first, so that a change
+//! of generation numerics can be set against the scatter between random rubbles.
+
+use super::{Manifest, RubbleEntry};
+use crate::punch::GenerationOutcome;
+use crate::report::KeelGeometry;
+use crate::scenario::Scenario;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One generated rubble.
+#[derive(Clone, Debug)]
+pub struct Generated {
+    pub name: String,
+    pub seed: Option<u64>,
+    /// Time step and penalty while the rubble formed (s, N/m²).
+    pub dt_s: f64,
+    pub penalty_n_m2: f64,
+    pub generation: GenerationOutcome,
+    pub keel: KeelGeometry,
+}
+
+/// The folder a rubble entry is generated in (for a given rubble, the folder it was saved in).
+pub fn generate_dir(root: &Path, r: &RubbleEntry) -> PathBuf {
+    match r.rubble.as_ref().and_then(|p| root.join(p).parent().map(Path::to_path_buf)) {
+        Some(dir) => dir,
+        None => root.join("runs").join(&r.name).join("generate"),
+    }
+}
+
+/// Reads a finished generation folder; None if it has not finished.
+fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
+    let path = dir.join("experiment.json");
+    if !dir.join("rubble.json").exists() || !path.exists() {
+        return Ok(None);
+    }
+    let rec: crate::experiment::ExperimentRecord =
+        serde_json::from_str(&std::fs::read_to_string(&path).map_err(|e| e.to_string())?)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+    let Some(generation) = rec.generation else { return Ok(None) };
+    let keel = match rec.keel {
+        Some(k) => k,
+        None => crate::report::analyse_rubble(dir)?,
+    };
+    let scen = dir.join("scenario.toml");
+    let text = std::fs::read_to_string(&scen).map_err(|e| format!("{}: {e}", scen.display()))?;
+    let sc = Scenario::parse(&text, &scen.display().to_string()).map_err(|e| e.to_string())?;
+    let d = crate::dynamics::Numerics::default();
+    let rubble = sc.rubble.as_ref();
+    Ok(Some(Generated {
+        name: name.to_string(),
+        seed: rubble.and_then(|r| r.seed),
+        dt_s: rubble
+            .and_then(|r| r.dt_s)
+            .or(sc.numerics.dt_s)
+            .unwrap_or(d.dt),
+        penalty_n_m2: rubble
+            .and_then(|r| r.penalty_n_m2)
+            .or(sc.numerics.penalty_n_m2)
+            .unwrap_or(d.penalty),
+        generation,
+        keel,
+    }))
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let (m, sd, _) = super::table2_report::mean_sd_ci(v);
+    (m, sd)
+}
+
+fn pm(v: &[f64], scale: f64, digits: usize) -> String {
+    let (m, sd) = mean_sd(v);
+    if sd.is_finite() {
+        format!("{:.*} ± {:.*}", digits, m * scale, digits, sd * scale)
+    } else if m.is_finite() {
+        format!("{:.*}", digits, m * scale)
+    } else {
+        "–".into()
+    }
+}
+
+/// Generates what is missing (unless `run_missing` is false; with a non-empty `only`, just
+/// those rubbles) and writes `<root>/<name>.md` and `<root>/<name>_results.csv`.
+pub fn run(
+    m: &Manifest,
+    base: &Path,
+    ctl: &crate::punch::Control,
+    run_missing: bool,
+    only: &[String],
+    command_manifest: &str,
+) -> Result<Vec<Generated>, String> {
+    let mut done = Vec::new();
+    for r in &m.rubbles {
+        let dir = generate_dir(base, r);
+        if run_missing && (only.is_empty() || only.contains(&r.name)) && read(&dir, &r.name)?.is_none() {
+            super::rubble_of(r, base, base, ctl)?;
+        }
+        if let Some(g) = read(&dir, &r.name)? {
+            done.push(g);
+        }
+        write(base, m, &done, command_manifest)?;
+    }
+    Ok(done)
+}
+
+fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) -> Result<(), String> {
+    let csv_path = root.join(format!("{}_results.csv", m.name));
+    let mut w = csv::Writer::from_path(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    w.write_record([
+        "rubble",
+        "seed",
+        "generation_dt_s",
+        "generation_penalty_n_m2",
+        "blocks",
+        "simulated_s",
+        "steps",
+        "wall_s",
+        "settled",
+        "final_rms_speed_m_s",
+        "h_m",
+        "h_delta0_m",
+        "porosity",
+    ])
+    .map_err(|e| e.to_string())?;
+    for g in rows {
+        w.write_record([
+            g.name.clone(),
+            g.seed.map_or(String::new(), |s| s.to_string()),
+            g.dt_s.to_string(),
+            g.penalty_n_m2.to_string(),
+            g.keel.blocks.to_string(),
+            g.generation.simulated_time.to_string(),
+            g.generation.steps.to_string(),
+            g.generation.wall_time_s.to_string(),
+            g.generation.settled.to_string(),
+            g.generation.final_rms_speed.to_string(),
+            g.keel.h_m.to_string(),
+            g.keel.h_delta0_m.to_string(),
+            g.keel.porosity.to_string(),
+        ])
+        .map_err(|e| e.to_string())?;
+    }
+    w.flush().map_err(|e| e.to_string())?;
+
+    let mut md = String::new();
+    let _ = writeln!(md, "# Generated rubbles\n");
+    let _ = writeln!(
+        md,
+        "Generated by `keelsim sweep {command_manifest}` (generations only, no punch); raw \
+         numbers in `{}_results.csv`. Keel by the SPEC §4 rules (`keelsim::analysis`): h the \
+         mean keel thickness, h_δ0 the mean thickness under the indenter, η the porosity. \
+         Wall time on this shared 2-core machine.\n",
+        m.name
+    );
+    let _ = writeln!(
+        md,
+        "| rubble | seed | Δt while forming (s) | s while forming (N/m²) | blocks | simulated (s) | steps | wall (min) | h (m) | h_δ0 (m) | η |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for g in rows {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:e} | {:e} | {} | {:.1} | {} | {:.1} | {:.3} | {:.3} | {:.3} |",
+            g.name,
+            g.seed.map_or("–".into(), |s| s.to_string()),
+            g.dt_s,
+            g.penalty_n_m2,
+            g.keel.blocks,
+            g.generation.simulated_time,
+            g.generation.steps,
+            g.generation.wall_time_s / 60.0,
+            g.keel.h_m,
+            g.keel.h_delta0_m,
+            g.keel.porosity
+        );
+    }
+
+    // Groups by generation numerics, in order of first appearance.
+    let mut groups: Vec<((f64, f64), Vec<&Generated>)> = Vec::new();
+    for g in rows {
+        let key = (g.dt_s, g.penalty_n_m2);
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.push(g),
+            None => groups.push((key, vec![g])),
+        }
+    }
+    let _ = writeln!(md, "\n## By generation numerics\n");
+    let _ = writeln!(
+        md,
+        "Mean ± sample standard deviation over the seeds of each group; the cost is the \
+         generation's steps (machine-independent) and wall time.\n"
+    );
+    let _ = writeln!(md, "| Δt (s) | s (N/m²) | rubbles | h (m) | h_δ0 (m) | η | steps | wall (min) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    for ((dt, s), v) in &groups {
+        let col = |f: &dyn Fn(&Generated) -> f64| v.iter().map(|g| f(g)).collect::<Vec<_>>();
+        let _ = writeln!(
+            md,
+            "| {dt:e} | {s:e} | {} | {} | {} | {} | {} | {} |",
+            v.len(),
+            pm(&col(&|g| g.keel.h_m), 1.0, 3),
+            pm(&col(&|g| g.keel.h_delta0_m), 1.0, 3),
+            pm(&col(&|g| g.keel.porosity), 1.0, 3),
+            pm(&col(&|g| g.generation.steps as f64), 1.0, 0),
+            pm(&col(&|g| g.generation.wall_time_s), 1.0 / 60.0, 1),
+        );
+    }
+    if let Some(((dt0, s0), first)) = groups.first() {
+        for ((dt, s), v) in groups.iter().skip(1) {
+            let pairs: Vec<(&Generated, &Generated)> = v
+                .iter()
+                .filter_map(|g| {
+                    let seed = g.seed?;
+                    first.iter().find(|f| f.seed == Some(seed)).map(|f| (*f, *g))
+                })
+                .collect();
+            if pairs.is_empty() {
+                continue;
+            }
+            let rel = |f: &dyn Fn(&Generated) -> f64| pairs.iter().map(|(a, b)| f(b) / f(a) - 1.0).collect::<Vec<_>>();
+            let diff = |f: &dyn Fn(&Generated) -> f64| pairs.iter().map(|(a, b)| f(b) - f(a)).collect::<Vec<_>>();
+            let _ = writeln!(
+                md,
+                "\nΔt = {dt:e} s, s = {s:e} N/m² against Δt = {dt0:e} s, s = {s0:e} N/m², seed by \
+                 seed ({} {}; mean ± sd of the change): h {} %, h_δ0 {} %, η {} (absolute), \
+                 steps {} %.",
+                pairs.len(),
+                if pairs.len() == 1 { "seed" } else { "seeds" },
+                pm(&rel(&|g| g.keel.h_m), 100.0, 1),
+                pm(&rel(&|g| g.keel.h_delta0_m), 100.0, 1),
+                pm(&diff(&|g| g.keel.porosity), 1.0, 3),
+                pm(&rel(&|g| g.generation.steps as f64), 100.0, 0),
+            );
+        }
+    }
+    std::fs::write(root.join(format!("{}.md", m.name)), md).map_err(|e| e.to_string())
+}
