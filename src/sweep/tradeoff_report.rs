@@ -53,7 +53,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut points = Vec::new();
-    let mut picks: Vec<(f64, f64, String)> = Vec::new();
+    // (wall s per simulated s, clippings per simulated s if counted, |τ error|, label)
+    let mut picks: Vec<(f64, Option<f64>, f64, String)> = Vec::new();
     for f in rows {
         let s = &f.summary;
         let own = m
@@ -84,20 +85,17 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let err = rel(s.tau_delta0_pa, refr.and_then(|r| r.summary.tau_delta0_pa));
         let c = cost(f);
         let label = format!("{} / {}", f.case.rubble, f.case.variant);
-        if err.is_finite() && c.is_finite() {
-            points.push((c, 100.0 * err.abs(), label.clone()));
-            picks.push((c, err.abs(), label));
-        }
         let (fixed, work) = s
             .punch
             .as_ref()
             .map_or((0, 0), |p| (p.fixed_blocks, p.element_pair_tests));
         let sim = punch_simulated_s(s);
-        let work = if work > 0 && sim > 0.0 {
-            format!("{:.3e}", work as f64 / sim)
-        } else {
-            "–".into()
-        };
+        let work_rate = (work > 0 && sim > 0.0).then(|| work as f64 / sim);
+        if err.is_finite() && c.is_finite() {
+            points.push((c, 100.0 * err.abs(), label.clone()));
+            picks.push((c, work_rate, err.abs(), label));
+        }
+        let work = work_rate.map_or("–".into(), |w| format!("{w:.3e}"));
         let _ = writeln!(
             md,
             "| {} | {} | {} | {fixed} | {:e} | {:e} | {:e} | {} | {} | {} | {} | {:.1} | {work} |",
@@ -114,13 +112,21 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             c
         );
     }
-    picks.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // The cost the picks go by: the kernel's work where every candidate has it counted, else
+    // the wall time (then runs of different sessions are compared, which the text says).
+    let by_work = !picks.is_empty() && picks.iter().all(|p| p.1.is_some());
+    if by_work {
+        picks.sort_by(|a, b| a.1.unwrap_or(0.0).total_cmp(&b.1.unwrap_or(0.0)));
+    } else {
+        picks.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
     let pick = |bound: f64| {
         picks
             .iter()
-            .find(|p| p.1 <= bound)
-            .map_or("none of the variants".to_string(), |p| {
-                format!("`{}` ({:.1} s per simulated s, {:.1} % off)", p.2, p.0, 100.0 * p.1)
+            .find(|p| p.2 <= bound)
+            .map_or("none of the variants".to_string(), |p| match (by_work, p.1) {
+                (true, Some(w)) => format!("`{}` ({w:.3e} clippings per simulated s, {:.1} % off)", p.3, 100.0 * p.2),
+                _ => format!("`{}` ({:.1} s per simulated s, {:.1} % off)", p.3, p.0, 100.0 * p.2),
             })
     };
     let _ = writeln!(md, "\n## Picks\n");
@@ -132,6 +138,16 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         100.0 * QUICK_LOOK_ERROR,
         100.0 * PAPER_ERROR
     );
+    if !by_work {
+        let _ = writeln!(
+            md,
+            "Cost here is wall time, because not every variant has its kernel work counted \
+             (those marked \"–\" ran before it was counted); their wall times come from \
+             different sessions of a shared machine and can mislead by tens of percent. \
+             Rerunning those variant folders (delete their summary.json and run the sweep \
+             again: the results are deterministic) makes the picks go by the counted work.\n"
+        );
+    }
     let _ = writeln!(md, "- quick look: {}", pick(QUICK_LOOK_ERROR));
     let _ = writeln!(md, "- paper: {}\n", pick(PAPER_ERROR));
     let series: Vec<Series> = points
