@@ -147,6 +147,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             .collect()
     };
     let mut fmax = by_mu(&|r| r.summary.f_max_n.map(|f| (r.summary.h_delta0_m, f / 1e3)));
+    let mut fmax_title = "F_MAX against keel thickness".to_string();
     // F_α against h_δ0 for the run's d, mean porosity and densities (α of the first run).
     if let Some(first) = base.first() {
         let s = &first.summary;
@@ -155,10 +156,11 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             (a.0.min(r.summary.h_delta0_m), a.1.max(r.summary.h_delta0_m))
         });
         let (h0, h1) = (0.8 * h0, 1.2 * h1);
+        fmax_title = format!("F_MAX against keel thickness; F_α at the mean porosity {eta:.2}");
         let phys = crate::dynamics::Physics::default();
         for &(alpha, _) in &s.cone_buoyancy_n {
             fmax.push(Series {
-                name: format!("F_α, α = {alpha}° (η = {eta:.2})"),
+                name: format!("F_α, α = {alpha}°"),
                 points: (0..=20)
                     .map(|i| {
                         let h = h0 + (h1 - h0) * i as f64 / 20.0;
@@ -183,7 +185,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let pictures = [
         (
             "fmax_h",
-            svg::line_plot("F_MAX against keel thickness", "h_δ0 [m]", "F [kN]", &fmax, true),
+            svg::line_plot(&fmax_title, "h_δ0 [m]", "F [kN]", &fmax, true),
         ),
         (
             "tau_h",
