@@ -97,7 +97,10 @@ fn fixed_far_field_blocks_hold_still_and_support_the_free_ones() {
     let pairs_before = w.stats.active_block_pairs;
     let settled: Vec<_> = w.bodies.position.clone();
     w.fix_blocks(vec![true, true, false, false, false]).unwrap();
-    assert!(w.fix_blocks(vec![true]).is_err(), "a mask of the wrong length is refused");
+    assert!(
+        w.fix_blocks(vec![true]).is_err(),
+        "a mask of the wrong length is refused"
+    );
     advance(&mut w, 2_000);
     for j in 0..2 {
         assert_eq!(w.bodies.position[j], settled[j], "fixed block {j} moved");
@@ -107,7 +110,10 @@ fn fixed_far_field_blocks_hold_still_and_support_the_free_ones() {
     assert_eq!((pairs_before, w.stats.active_block_pairs), (4, 3));
     for j in 2..5 {
         // Settled to ~1e-9 J before; a free block drifts by less than a micrometre.
-        assert!((w.bodies.position[j] - settled[j]).norm() < 1e-6, "free block {j} moved");
+        assert!(
+            (w.bodies.position[j] - settled[j]).norm() < 1e-6,
+            "free block {j} moved"
+        );
     }
     let sheet = w.boundary_force[0].y;
     assert!(

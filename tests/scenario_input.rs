@@ -181,7 +181,10 @@ fn a_far_field_radius_inside_the_indenter_is_refused() {
     };
     let e = settings(0.8).unwrap_err().to_string();
     assert!(
-        e.contains("case.toml") && e.contains("punch.active_radius_m") && e.contains("0.8") && e.contains("indenter radius 1 m"),
+        e.contains("case.toml")
+            && e.contains("punch.active_radius_m")
+            && e.contains("0.8")
+            && e.contains("indenter radius 1 m"),
         "{e}"
     );
     assert_eq!(settings(3.0).unwrap().unwrap().active_radius, Some(3.0));

@@ -91,7 +91,10 @@ overrides = { rubble = { seed = 6 } }
     );
     // In pieces: first only rubble "a" (its cases run, "b" is not even generated), then the rest.
     let first = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &["a".to_string()]).unwrap();
-    assert_eq!(first.iter().map(|f| f.case.rubble.as_str()).collect::<Vec<_>>(), ["a", "a"]);
+    assert_eq!(
+        first.iter().map(|f| f.case.rubble.as_str()).collect::<Vec<_>>(),
+        ["a", "a"]
+    );
     assert!(!dir.join("runs/b").exists());
     let unknown = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &["c".to_string()]);
     assert!(unknown.is_err_and(|e| e.contains("--only c") && e.contains("a, b")));
@@ -146,7 +149,10 @@ overrides = { punch = { active_radius_m = 0.8 } }
     // pool) held fixed, the others moving; the kernel's work is counted in both. (Whether
     // it is smaller depends on the scene: here the few moving blocks are pressed harder into
     // the fixed ones, so the remaining contacts clip more.)
-    let (full, far) = (done[0].summary.punch.as_ref().unwrap(), done[2].summary.punch.as_ref().unwrap());
+    let (full, far) = (
+        done[0].summary.punch.as_ref().unwrap(),
+        done[2].summary.punch.as_ref().unwrap(),
+    );
     assert!(far.fixed_blocks > 0 && far.fixed_blocks < 16, "{far:?}");
     assert_eq!(full.fixed_blocks, 0);
     assert!(far.element_pair_tests > 0 && full.element_pair_tests > 0);
@@ -190,7 +196,10 @@ overrides = { rubble = { dt_s = 3.0e-4 } }
     let csv = std::fs::read_to_string(dir.join("gen_results.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
     let md = std::fs::read_to_string(dir.join("gen.md")).unwrap();
-    assert!(md.contains("| 2e-4 | 1e7 | 2 |") && md.contains("| 3e-4 | 1e7 | 1 |"), "{md}");
+    assert!(
+        md.contains("| 2e-4 | 1e7 | 2 |") && md.contains("| 3e-4 | 1e7 | 1 |"),
+        "{md}"
+    );
     assert!(md.contains("seed by seed (1 seed;"), "{md}");
     // Each generation folder keeps its keel in experiment.json.
     let rec = std::fs::read_to_string(dir.join("runs/s6/generate/experiment.json")).unwrap();

@@ -334,7 +334,12 @@ pub fn run(
     let command = manifest_path.display().to_string();
     if m.report == "rubbles" {
         let done = rubbles_report::run(&m, &base, ctl, run_missing, only, &command)?;
-        say(&format!("{}: {} of {} rubbles generated", m.name, done.len(), m.rubbles.len()));
+        say(&format!(
+            "{}: {} of {} rubbles generated",
+            m.name,
+            done.len(),
+            m.rubbles.len()
+        ));
         return Ok(Vec::new());
     }
     let cases = m.cases(&root);

@@ -26,7 +26,11 @@ pub struct Generated {
 
 /// The folder a rubble entry is generated in (for a given rubble, the folder it was saved in).
 pub fn generate_dir(root: &Path, r: &RubbleEntry) -> PathBuf {
-    match r.rubble.as_ref().and_then(|p| root.join(p).parent().map(Path::to_path_buf)) {
+    match r
+        .rubble
+        .as_ref()
+        .and_then(|p| root.join(p).parent().map(Path::to_path_buf))
+    {
         Some(dir) => dir,
         None => root.join("runs").join(&r.name).join("generate"),
     }
@@ -41,7 +45,9 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
     let rec: crate::experiment::ExperimentRecord =
         serde_json::from_str(&std::fs::read_to_string(&path).map_err(|e| e.to_string())?)
             .map_err(|e| format!("{}: {e}", path.display()))?;
-    let Some(generation) = rec.generation else { return Ok(None) };
+    let Some(generation) = rec.generation else {
+        return Ok(None);
+    };
     let keel = match rec.keel {
         Some(k) => k,
         None => crate::report::analyse_rubble(dir)?,
@@ -54,10 +60,7 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
     Ok(Some(Generated {
         name: name.to_string(),
         seed: rubble.and_then(|r| r.seed),
-        dt_s: rubble
-            .and_then(|r| r.dt_s)
-            .or(sc.numerics.dt_s)
-            .unwrap_or(d.dt),
+        dt_s: rubble.and_then(|r| r.dt_s).or(sc.numerics.dt_s).unwrap_or(d.dt),
         penalty_n_m2: rubble
             .and_then(|r| r.penalty_n_m2)
             .or(sc.numerics.penalty_n_m2)
@@ -194,7 +197,10 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
         "Mean ± sample standard deviation over the seeds of each group; the cost is the \
          generation's steps (machine-independent) and wall time.\n"
     );
-    let _ = writeln!(md, "| Δt (s) | s (N/m²) | rubbles | h (m) | h_δ0 (m) | η | steps | wall (min) |");
+    let _ = writeln!(
+        md,
+        "| Δt (s) | s (N/m²) | rubbles | h (m) | h_δ0 (m) | η | steps | wall (min) |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for ((dt, s), v) in &groups {
         let col = |f: &dyn Fn(&Generated) -> f64| v.iter().map(|g| f(g)).collect::<Vec<_>>();

@@ -62,7 +62,12 @@ fn rise_verdict(mus: &[f64], means: &[f64]) -> String {
     let rises = have.windows(2).all(|w| w[1].1 > w[0].1);
     let list = |v: &[f64]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ");
     let verdict = if rises { "reproduced" } else { "not reproduced" };
-    let missing: Vec<f64> = mus.iter().zip(means).filter(|(_, m)| !m.is_finite()).map(|(&mu, _)| mu).collect();
+    let missing: Vec<f64> = mus
+        .iter()
+        .zip(means)
+        .filter(|(_, m)| !m.is_finite())
+        .map(|(&mu, _)| mu)
+        .collect();
     if missing.is_empty() {
         verdict.into()
     } else {
@@ -183,10 +188,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         }
     }
     let pictures = [
-        (
-            "fmax_h",
-            svg::line_plot(&fmax_title, "h_δ0 [m]", "F [kN]", &fmax, true),
-        ),
+        ("fmax_h", svg::line_plot(&fmax_title, "h_δ0 [m]", "F [kN]", &fmax, true)),
         (
             "tau_h",
             svg::line_plot(
@@ -282,7 +284,10 @@ fn compute_section(md: &mut String, root: &Path, m: &Manifest, base: &[&Finished
          before the wall time was carried across legs): it is a lower bound, and the share of \
          the steps it covers is given.\n"
     );
-    let _ = writeln!(md, "| rubble | blocks | generation (min) | punches | punch wall (min) |");
+    let _ = writeln!(
+        md,
+        "| rubble | blocks | generation (min) | punches | punch wall (min) |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|");
     let mut total = 0.0;
     let mut any_partial = false;
@@ -356,7 +361,10 @@ mod tests {
             rise_verdict(&mus, &[1.0, 1.2, f64::NAN]),
             "reproduced over μ = 0.1, 0.3 (μ = 0.6 has no finished run yet)"
         );
-        assert_eq!(rise_verdict(&mus, &[1.0, f64::NAN, f64::NAN]), "not enough finished runs to tell");
+        assert_eq!(
+            rise_verdict(&mus, &[1.0, f64::NAN, f64::NAN]),
+            "not enough finished runs to tell"
+        );
     }
 
     #[test]

@@ -125,7 +125,11 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             .iter()
             .find(|p| p.2 <= bound)
             .map_or("none of the variants".to_string(), |p| match (by_work, p.1) {
-                (true, Some(w)) => format!("`{}` ({w:.3e} clippings per simulated s, {:.1} % off)", p.3, 100.0 * p.2),
+                (true, Some(w)) => format!(
+                    "`{}` ({w:.3e} clippings per simulated s, {:.1} % off)",
+                    p.3,
+                    100.0 * p.2
+                ),
                 _ => format!("`{}` ({:.1} s per simulated s, {:.1} % off)", p.3, p.0, 100.0 * p.2),
             })
     };
