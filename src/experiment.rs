@@ -53,6 +53,10 @@ pub struct ExperimentRecord {
     /// indenter to measure it by.
     #[serde(default)]
     pub keel: Option<crate::report::KeelGeometry>,
+    /// The re-settle at the punch μ (`punch.settle_at_lower_friction`), when it ran: the
+    /// punch's rubble is then `<run>/settle/rubble.json`.
+    #[serde(default)]
+    pub settle: Option<GenerationOutcome>,
 }
 
 fn other(e: impl std::fmt::Display) -> ExperimentError {
@@ -101,6 +105,84 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
     };
     let name = dir.join("scenario.toml").display().to_string();
     continue_plan(&text, &name, &plan, dir, ctl, saved, record)
+}
+
+/// Subfolder of a punch run where the rubble re-settles at the punch μ.
+pub const SETTLE_DIR: &str = "settle";
+
+/// Re-settles the rubble `w` at the punch's μ when that is below the μ it was saved with and
+/// `punch.settle_at_lower_friction` is on (the default). A rubble at rest at μ_g stays at rest
+/// at any μ ≥ μ_g (every contact's tangential force remains inside the wider Coulomb cone), but
+/// not at μ < μ_g: punched as it is, it compacts under its own buoyancy while the indenter moves
+/// (at full scale the keel bottom rose 0.3–0.6 m within δ = 200 mm at μ = 0.1 on a rubble
+/// formed at μ = 0.3), and h_δ0 and η measured on the saved state no longer describe the
+/// rubble that is punched. So the rubble forms again at the punch μ, with the scenario's
+/// `[rubble]` generation settings (water drag, settle speed, durations, generation-only
+/// numerics), indenter held, in `<run>/settle/` (its own `generation.csv`, checkpoints and
+/// `rubble.json`), and the punch starts from that rubble. Returns the rubble to punch and
+/// whether it re-settled. Resumes a settle that was interrupted.
+#[allow(clippy::too_many_arguments)]
+fn settle_at_punch_friction(
+    scenario: &Scenario,
+    name: &str,
+    physics: &crate::dynamics::Physics,
+    settings: &crate::punch::PunchSettings,
+    w: World,
+    dir: &Path,
+    ctl: &Control,
+    record: &mut ExperimentRecord,
+) -> Result<(World, bool), ExperimentError> {
+    let mu_saved = w.numerics.friction;
+    let Some(mu) = settings.friction else {
+        return Ok((w, false));
+    };
+    if !settings.settle_at_lower_friction || mu >= mu_saved {
+        return Ok((w, false));
+    }
+    let settle_dir = dir.join(SETTLE_DIR);
+    let done = settle_dir.join("rubble.json");
+    if done.exists() {
+        let saved = SavedState::load(&done).map_err(other)?;
+        if record.settle.is_none() {
+            record.settle = serde_json::from_value(saved.phase.clone()).ok();
+        }
+        return Ok((saved.restore().map_err(other)?, true));
+    }
+    let (_, g) = scenario.generation(name, physics).map_err(LoadError::from)?.ok_or_else(|| {
+        other(format!(
+            "{name}: punch.friction = {mu} is below the μ = {mu_saved} the rubble was saved with, so the rubble re-settles at the punch μ first, which needs the scenario's [rubble] settings (drag, settle speed, durations); add [rubble] or set punch.settle_at_lower_friction = false"
+        ))
+    })?;
+    let ckpt = settle_dir.join("checkpoint.json");
+    let (mut world, progress) = if ckpt.exists() {
+        let saved = SavedState::load(&ckpt).map_err(other)?;
+        let progress: Option<PhaseProgress> = serde_json::from_value(saved.phase.clone()).ok();
+        (saved.restore().map_err(other)?, progress)
+    } else {
+        let mut fresh = w;
+        fresh.numerics.friction = mu;
+        if !ctl.progress {
+            eprintln!(
+                "keelsim: punch μ = {mu} is below the rubble's μ = {mu_saved}: the rubble re-settles at μ = {mu} first (in {})",
+                settle_dir.display()
+            );
+        }
+        (fresh, None)
+    };
+    let out = generate(&mut world, &g, &settle_dir, ctl, progress.as_ref()).map_err(|e| match e {
+        PhaseError::Interrupted { time, checkpoint, .. } => PhaseError::Interrupted {
+            time,
+            checkpoint,
+            dir: dir.to_path_buf(),
+        },
+        e => e,
+    })?;
+    if !out.settled {
+        eprintln!("keelsim: warning: the re-settle at the punch μ reached rubble.max_duration_s = {} s with rms speed {:.4} m/s above rubble.settle_speed_m_s = {} m/s; the punch starts from the rubble as it is", g.max_duration, out.final_rms_speed, g.settle_speed);
+    }
+    record.settle = Some(out);
+    save_record(dir, record)?;
+    Ok((world, true))
 }
 
 fn save_record(dir: &Path, r: &ExperimentRecord) -> Result<(), ExperimentError> {
@@ -176,6 +258,8 @@ fn continue_plan(
     if record.punch.is_none() {
         let load =
             || -> Result<World, ExperimentError> { SavedState::load(&source).map_err(other)?.restore().map_err(other) };
+        // The rubble the punch starts from (the re-settled one, if it re-settled).
+        let mut used = source.clone();
         if let Plan::Crosscheck { .. } = plan {
             let rapier = scenario.rapier_settings(name).map_err(LoadError::from)?;
             record.engine = Some("rapier".into());
@@ -188,6 +272,9 @@ fn continue_plan(
             record.punch = Some(punch(&mut scene, &settings, dir, ctl, None)?);
         } else {
             let (mut world, resume_progress) = if in_phase("punch") {
+                if record.settle.is_some() {
+                    used = dir.join(SETTLE_DIR).join("rubble.json");
+                }
                 (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
             } else {
                 let mut w = load()?;
@@ -198,12 +285,17 @@ fn continue_plan(
                         settings.resettle, w.numerics.dt, w.numerics.penalty, w.numerics.damping
                     );
                 }
+                let (w, settled) =
+                    settle_at_punch_friction(&scenario, name, &physics, &settings, w, dir, ctl, &mut record)?;
+                if settled {
+                    used = dir.join(SETTLE_DIR).join("rubble.json");
+                }
                 (w, None)
             };
             record.engine = Some("native".into());
             record.punch = Some(punch(&mut world, &settings, dir, ctl, resume_progress.as_ref())?);
         }
-        record.rubble = Some(source);
+        record.rubble = Some(used);
         save_record(dir, &record)?;
     }
     Ok(record)

@@ -60,6 +60,9 @@ pub struct PunchSettings {
     /// Far field held fixed: blocks whose centroid is farther than this from the indenter's
     /// axis when the punch starts do not move (m). None: every block moves.
     pub active_radius: Option<f64>,
+    /// Re-settle a saved rubble at the punch μ when that is below the μ it was saved with
+    /// (see `experiment::settle_at_punch_friction`).
+    pub settle_at_lower_friction: bool,
 }
 
 /// The far-field mask of `punch.active_radius_m`: block j is fixed when its centroid's
@@ -124,8 +127,13 @@ pub enum PhaseError {
     Unstable { source: Instability, dir: PathBuf },
     #[error("interrupted at t = {time:.3} s; the records so far are kept in {}. This model cannot be resumed: run the same command again to start over.", .dir.display())]
     Stopped { time: f64, dir: PathBuf },
-    #[error("interrupted at t = {time:.3} s; the state is saved in {}. Resume with: keelsim resume {}", .dir.join("checkpoint.json").display(), .dir.display())]
-    Interrupted { time: f64, dir: PathBuf },
+    /// `checkpoint`: the state file; `dir`: the run folder that `keelsim resume` continues.
+    #[error("interrupted at t = {time:.3} s; the state is saved in {}. Resume with: keelsim resume {}", .checkpoint.display(), .dir.display())]
+    Interrupted {
+        time: f64,
+        checkpoint: PathBuf,
+        dir: PathBuf,
+    },
 }
 
 fn io(e: impl std::fmt::Display) -> PhaseError {
@@ -210,6 +218,7 @@ fn checkpoint_or_stop(
         pb.abandon();
         return Err(PhaseError::Interrupted {
             time: w.time,
+            checkpoint: dir.join("checkpoint.json"),
             dir: dir.to_path_buf(),
         });
     }

@@ -143,6 +143,11 @@ pub struct PunchSection {
     /// other are not evaluated. Must exceed the indenter radius. Default: none (every block
     /// moves). `validation/tradeoff.md` measures what it does to τ_δ0 and to the cost.
     pub active_radius_m: Option<f64>,
+    /// When the punch μ is below the μ the saved rubble was formed with, let the rubble form
+    /// again at the punch μ (water drag, `[rubble]` settle rule, indenter held) before the
+    /// punch, and measure h_δ0 and η on that rubble. A rubble at rest at μ_g is at rest at any
+    /// larger μ but compacts under its buoyancy at a smaller one. Default true.
+    pub settle_at_lower_friction: Option<bool>,
 }
 
 /// `[rapier]`: numerics of the rapier cross-check (`keelsim punch --engine rapier`). The defaults come
@@ -862,6 +867,7 @@ impl Scenario {
                     Some(r)
                 }
             },
+            settle_at_lower_friction: p.settle_at_lower_friction.unwrap_or(true),
         }))
     }
 

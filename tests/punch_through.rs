@@ -245,3 +245,73 @@ fn generation_only_numerics_are_undone_before_the_rubble_is_saved() {
     .to_string();
     assert!(e.contains("rubble.dt_s") && e.contains("critical time step"), "{e}");
 }
+
+#[test]
+fn a_rubble_punched_below_its_friction_re_settles_at_the_punch_friction_first() {
+    let gen = tmp("tiny_gen_for_settle");
+    experiment::start(TINY, "tiny", Plan::Generate, &gen, &Control::default()).unwrap();
+    let rubble = gen.join("rubble.json");
+    let saved_mu = keelsim::checkpoint::SavedState::load(&rubble)
+        .unwrap()
+        .numerics
+        .friction;
+    assert!(saved_mu > 0.1, "the tiny rubble forms at μ = {saved_mu}");
+    let low = Plan::Punch {
+        rubble: rubble.clone(),
+        friction: Some(0.05),
+    };
+    // Straight, and interrupted at the settle's first check and resumed: the same record.
+    let straight = tmp("tiny_settle_straight");
+    let rec = experiment::start(TINY, "tiny", low.clone(), &straight, &Control::default()).unwrap();
+    let settle = rec.settle.expect("no re-settle at a μ below the rubble's");
+    // (The tiny scene keeps moving to rubble.max_duration_s; the rule is the generation's.)
+    assert!(settle.steps > 0 && settle.simulated_time >= 0.5, "{settle:?}");
+    let settled = straight.join("settle").join("rubble.json");
+    assert_eq!(rec.rubble.as_deref(), Some(settled.as_path()));
+    let again = keelsim::checkpoint::SavedState::load(&settled).unwrap();
+    assert_eq!(again.numerics.friction, 0.05);
+    // The punch starts where the settle ended, and the analysis measures that rubble.
+    assert!((rec_start(&straight) - again.time).abs() < 1e-12);
+    keelsim::report::analyse(&straight).unwrap();
+    let broken = tmp("tiny_settle_broken");
+    let ctl = Control {
+        checkpoint_every: Duration::from_secs(3600),
+        ..Control::default()
+    };
+    ctl.interrupt.store(true, Ordering::SeqCst);
+    let e = experiment::start(TINY, "tiny", low, &broken, &ctl).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("settle") && msg.ends_with(&format!("keelsim resume {}", broken.display())),
+        "{msg}"
+    );
+    experiment::resume(&broken, &Control::default()).unwrap();
+    let (a, b) = (
+        std::fs::read_to_string(straight.join("force.csv")).unwrap(),
+        std::fs::read_to_string(broken.join("force.csv")).unwrap(),
+    );
+    assert!(a == b, "force.csv differs after a resumed settle");
+
+    // At the rubble's own μ or above, and with the option off, the punch starts from the
+    // saved rubble itself.
+    for (text, mu) in [
+        (TINY.to_string(), saved_mu),
+        (
+            TINY.replace("[punch]", "[punch]\nsettle_at_lower_friction = false"),
+            0.05,
+        ),
+    ] {
+        let d = tmp("tiny_no_settle");
+        let plan = Plan::Punch {
+            rubble: rubble.clone(),
+            friction: Some(mu),
+        };
+        let rec = experiment::start(&text, "tiny", plan, &d, &Control::default()).unwrap();
+        assert!(rec.settle.is_none() && !d.join("settle").exists());
+        assert_eq!(rec.rubble.as_deref(), Some(rubble.as_path()));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+    for d in [gen, straight, broken] {
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

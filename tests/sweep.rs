@@ -100,9 +100,17 @@ overrides = { rubble = { seed = 6 } }
     assert!(unknown.is_err_and(|e| e.contains("--only c") && e.contains("a, b")));
     let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
     assert_eq!(done.len(), 4);
-    // Two different rubbles: the seed override took effect.
-    let h: Vec<f64> = done.iter().map(|f| f.summary.h_delta0_m).collect();
-    assert!(h[0] == h[1] && h[2] == h[3] && h[0] != h[2], "{h:?}");
+    // Two different rubbles: the seed override took effect. At μ = 0.1, below the μ = 0.3 the
+    // rubbles formed with, each re-settled first, so its keel is measured on that rubble.
+    let h = |rubble: &str, mu: f64| {
+        let f = done
+            .iter()
+            .find(|f| f.case.rubble == rubble && f.case.friction == mu)
+            .unwrap();
+        assert_eq!(f.summary.settle.is_some(), mu < 0.3, "{:?}", f.case);
+        f.summary.h_delta0_m
+    };
+    assert!(h("a", 0.3) != h("b", 0.3) && h("a", 0.1) != h("b", 0.1));
     let md = std::fs::read_to_string(dir.join("t2.md")).unwrap();
     for mu in ["0.1", "0.3"] {
         let row = md
@@ -111,6 +119,10 @@ overrides = { rubble = { seed = 6 } }
             .unwrap_or_else(|| panic!("{md}"));
         assert!(row.contains(" … "), "no confidence interval: {row}");
     }
+    assert!(
+        md.contains("re-settled rubble: a at μ 0.1") && md.contains("(re-settle + punch)"),
+        "{md}"
+    );
     for p in ["t2_fmax_h.svg", "t2_tau_h.svg", "t2_tau_porosity.svg", "t2_results.csv"] {
         assert!(dir.join(p).exists(), "{p}");
     }

@@ -134,6 +134,26 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         );
     }
     let _ = writeln!(md, "\nRise of τ̄_δ0 with μ: {}.\n", rise_verdict(&mus, &means));
+    let resettled: Vec<String> = base
+        .iter()
+        .filter_map(|f| {
+            let s = f.summary.settle.as_ref()?;
+            Some(format!(
+                "{} at μ {} ({:.1} s)",
+                f.case.rubble, f.case.friction, s.simulated_time
+            ))
+        })
+        .collect();
+    if !resettled.is_empty() {
+        let _ = writeln!(
+            md,
+            "Runs at a μ below the one their rubble formed with let the rubble form again at the \
+             punch μ first (`punch.settle_at_lower_friction`, default on: a rubble at rest at \
+             μ_g compacts under its buoyancy at a smaller μ), and their h_δ0 and η are those of \
+             the re-settled rubble: {}.\n",
+            resettled.join(", ")
+        );
+    }
 
     // Pictures.
     let by_mu = |f: &dyn Fn(&Finished) -> Option<(f64, f64)>| -> Vec<Series> {
@@ -312,11 +332,15 @@ fn compute_section(md: &mut String, root: &Path, m: &Manifest, base: &[&Finished
             .filter_map(|f| {
                 let p = f.summary.punch.as_ref()?;
                 let sim = punch_duration_s(&f.case.dir, p.start_time).unwrap_or(0.0);
-                Some(format!(
-                    "μ {}: {}",
-                    f.case.friction,
-                    fmt(p.wall_time_s, recorded_fraction(p.steps, sim, f.summary.dt_s))
-                ))
+                let punch = fmt(p.wall_time_s, recorded_fraction(p.steps, sim, f.summary.dt_s));
+                Some(match &f.summary.settle {
+                    Some(s) => format!(
+                        "μ {}: {} + {punch} (re-settle + punch)",
+                        f.case.friction,
+                        fmt(s.wall_time_s, 1.0)
+                    ),
+                    None => format!("μ {}: {punch}", f.case.friction),
+                })
             })
             .collect();
         let _ = writeln!(
