@@ -344,7 +344,10 @@ pub fn compaction(
 
 /// Failure angle α_t = arctan((r_t − d/2) / |y_t|) (rad), where (r_t, y_t) is the keel-bottom
 /// point at which v_b first falls to the threshold `v_t` going out from the axis (linear
-/// interpolation between profile bins). `None` when v_b never reaches v_t, or never falls below it.
+/// interpolation between profile bins). `None` when v_b never reaches v_t, or never falls below it,
+/// or first falls to it inside the indenter's radius (r_t < d/2: the rubble under the indenter
+/// compacted so that its bottom moved less than v_t, and the formula would put the failure
+/// surface under the indenter, with a negative angle).
 pub fn failure_angle(profile: &BottomProfile, indenter_diameter: f64, v_t: f64) -> Option<(f64, f64, f64)> {
     let k0 = profile.v_b.iter().position(|&v| v > v_t)?;
     for k in k0 + 1..profile.r.len() {
@@ -353,6 +356,9 @@ pub fn failure_angle(profile: &BottomProfile, indenter_diameter: f64, v_t: f64) 
             let t = (v1 - v_t) / (v1 - v2);
             let r_t = profile.r[k - 1] + t * (profile.r[k] - profile.r[k - 1]);
             let y_t = profile.y0[k - 1] + t * (profile.y0[k] - profile.y0[k - 1]);
+            if r_t < indenter_diameter / 2.0 {
+                return None;
+            }
             let alpha = ((r_t - indenter_diameter / 2.0) / y_t.abs()).atan();
             return Some((alpha, r_t, y_t));
         }
@@ -468,6 +474,15 @@ mod tests {
         assert!((alpha - 0.5f64.atan()).abs() < 1e-9);
         // Under the indenter (r < 1) the bottom moved with it: no compaction at δ = 0.3.
         assert!(compaction(&p0, &p, &bottom, 2.0, 0.3, 1.9).unwrap().abs() < 1e-12);
+        // A compacted plug whose bottom moved 0.15 m at the axis but only 0.05 m by r = 0.6
+        // crosses v_t under the indenter: no failure angle (the formula would give a negative
+        // one), and none if it never falls below v_t either.
+        let plug = |v_of: &dyn Fn(f64) -> f64| {
+            let q: Vec<[f64; 3]> = p0.iter().map(|a| [a[0], a[1] - v_of(a[0]), a[2]]).collect();
+            bottom_profile(&p0, &q, &bottom, 0.1, 5.0)
+        };
+        assert_eq!(failure_angle(&plug(&|r| (0.15 - r / 6.0).max(0.0)), 2.0, 0.1), None);
+        assert_eq!(failure_angle(&plug(&|_| 0.3), 2.0, 0.1), None);
         // The field bins hold the same displacements.
         let f = displacement_field(&p0, &p, 0.5, 0.5, 5.0, 0.0, -3.0);
         let k = 4 * f.nr; // y bin [−2, −2.5), r bin [0, 0.5)
