@@ -22,7 +22,9 @@ pub enum Plan {
     /// Generate, then punch (`keelsim run` on a scenario with `[rubble]` and `[punch]`).
     Full,
     /// Punch a saved rubble with the rapier model (`keelsim punch --engine rapier`). Not resumable from a
-    /// checkpoint: `keelsim resume` on it starts the punch over.
+    /// checkpoint: `keelsim resume` on it starts the punch over. Below the rubble's μ the rubble
+    /// first re-settles with the native engine, as for a native punch, so that both engines
+    /// start from the same rubble.
     Crosscheck { rubble: PathBuf, friction: Option<f64> },
 }
 
@@ -264,7 +266,14 @@ fn continue_plan(
             let rapier = scenario.rapier_settings(name).map_err(LoadError::from)?;
             record.engine = Some("rapier".into());
             record.rapier = Some(rapier);
-            let mut scene = RapierScene::new(load()?, &rapier).map_err(other)?;
+            // The same starting rubble as the native punch: re-settled (by the native engine) at
+            // a μ below the rubble's.
+            let (w, settled) =
+                settle_at_punch_friction(&scenario, name, &physics, &settings, load()?, dir, ctl, &mut record)?;
+            if settled {
+                used = dir.join(SETTLE_DIR).join("rubble.json");
+            }
+            let mut scene = RapierScene::new(w, &rapier).map_err(other)?;
             scene.settle().map_err(|e| PhaseError::Unstable {
                 source: e,
                 dir: dir.to_path_buf(),

@@ -292,6 +292,21 @@ fn a_rubble_punched_below_its_friction_re_settles_at_the_punch_friction_first() 
     );
     assert!(a == b, "force.csv differs after a resumed settle");
 
+    // The rapier model starts from the same re-settled rubble.
+    let cross = tmp("tiny_settle_rapier");
+    let plan = Plan::Crosscheck {
+        rubble: rubble.clone(),
+        friction: Some(0.05),
+    };
+    let rec = experiment::start(TINY, "tiny", plan, &cross, &Control::default()).unwrap();
+    assert_eq!(rec.engine.as_deref(), Some("rapier"));
+    let theirs = keelsim::checkpoint::SavedState::load(&cross.join("settle").join("rubble.json")).unwrap();
+    assert_eq!(
+        serde_json::to_value(&theirs.bodies).unwrap(),
+        serde_json::to_value(&again.bodies).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(&cross);
+
     // At the rubble's own μ or above, and with the option off, the punch starts from the
     // saved rubble itself.
     for (text, mu) in [
