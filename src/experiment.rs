@@ -112,6 +112,21 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
 /// Subfolder of a punch run where the rubble re-settles at the punch μ.
 pub const SETTLE_DIR: &str = "settle";
 
+/// The re-settled rubble of the punch run in `dir`.
+fn settled_rubble(dir: &Path) -> PathBuf {
+    dir.join(SETTLE_DIR).join("rubble.json")
+}
+
+/// The warning of a generation (or re-settle) that reached `max_duration` still moving.
+fn warn_unsettled(what: &str, then: &str, g: &crate::punch::GenerationSettings, out: &GenerationOutcome) {
+    if !out.settled {
+        eprintln!(
+            "keelsim: warning: {what} reached rubble.max_duration_s = {} s with rms speed {:.4} m/s above rubble.settle_speed_m_s = {} m/s; {then}",
+            g.max_duration, out.final_rms_speed, g.settle_speed
+        );
+    }
+}
+
 /// Re-settles the rubble `w` at the punch's μ when that is below the μ it was saved with and
 /// `punch.settle_at_lower_friction` is on (the default). A rubble at rest at μ_g stays at rest
 /// at any μ ≥ μ_g (every contact's tangential force remains inside the wider Coulomb cone), but
@@ -142,7 +157,7 @@ fn settle_at_punch_friction(
         return Ok((w, false));
     }
     let settle_dir = dir.join(SETTLE_DIR);
-    let done = settle_dir.join("rubble.json");
+    let done = settled_rubble(dir);
     if done.exists() {
         let saved = SavedState::load(&done).map_err(other)?;
         if record.settle.is_none() {
@@ -179,9 +194,12 @@ fn settle_at_punch_friction(
         },
         e => e,
     })?;
-    if !out.settled {
-        eprintln!("keelsim: warning: the re-settle at the punch μ reached rubble.max_duration_s = {} s with rms speed {:.4} m/s above rubble.settle_speed_m_s = {} m/s; the punch starts from the rubble as it is", g.max_duration, out.final_rms_speed, g.settle_speed);
-    }
+    warn_unsettled(
+        "the re-settle at the punch μ",
+        "the punch starts from the rubble as it is",
+        &g,
+        &out,
+    );
     record.settle = Some(out);
     save_record(dir, record)?;
     Ok((world, true))
@@ -230,9 +248,7 @@ fn continue_plan(
             eprintln!("keelsim: {w}");
         }
         let out = generate(&mut world, &g, dir, ctl, resume_progress.as_ref())?;
-        if !out.settled {
-            eprintln!("keelsim: warning: generation reached rubble.max_duration_s = {} s with rms speed {:.4} m/s above rubble.settle_speed_m_s = {} m/s; the rubble is saved as it is", g.max_duration, out.final_rms_speed, g.settle_speed);
-        }
+        warn_unsettled("generation", "the rubble is saved as it is", &g, &out);
         record.generation = Some(out);
         record.rubble = Some(rubble_path.clone());
         record.keel = crate::report::keel_of(&world, &scenario, name).ok();
@@ -271,7 +287,7 @@ fn continue_plan(
             let (w, settled) =
                 settle_at_punch_friction(&scenario, name, &physics, &settings, load()?, dir, ctl, &mut record)?;
             if settled {
-                used = dir.join(SETTLE_DIR).join("rubble.json");
+                used = settled_rubble(dir);
             }
             let mut scene = RapierScene::new(w, &rapier).map_err(other)?;
             scene.settle().map_err(|e| PhaseError::Unstable {
@@ -282,7 +298,7 @@ fn continue_plan(
         } else {
             let (mut world, resume_progress) = if in_phase("punch") {
                 if record.settle.is_some() {
-                    used = dir.join(SETTLE_DIR).join("rubble.json");
+                    used = settled_rubble(dir);
                 }
                 (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
             } else {
@@ -297,7 +313,7 @@ fn continue_plan(
                 let (w, settled) =
                     settle_at_punch_friction(&scenario, name, &physics, &settings, w, dir, ctl, &mut record)?;
                 if settled {
-                    used = dir.join(SETTLE_DIR).join("rubble.json");
+                    used = settled_rubble(dir);
                 }
                 (w, None)
             };
