@@ -26,6 +26,43 @@ use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
+/// When a step hands its contact evaluations to the thread pool. Below the thresholds it
+/// evaluates them on the calling thread: handing a few hundred microseconds of work to the
+/// pool saves little, and on a busy machine each hand-off waits for a worker to be scheduled
+/// (the tests' 16-block scenes ran 20–40× slower with two other runs sharing the cores).
+/// Results do not depend on the path taken: each pair is evaluated alone and the forces are
+/// reduced in pair order either way (tests/determinism.rs checks both paths bitwise).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Parallelism {
+    /// Fewest candidate block pairs evaluated in parallel.
+    pub min_pairs: usize,
+    /// Fewest blocks whose boundary contacts are evaluated in parallel (about 1 µs of work per
+    /// block in the packed-rubble bench).
+    pub min_blocks: usize,
+}
+
+impl Default for Parallelism {
+    fn default() -> Self {
+        Self {
+            min_pairs: 256,
+            min_blocks: 512,
+        }
+    }
+}
+
+impl Parallelism {
+    /// Every evaluation goes through the pool, however small the scene.
+    pub const ALWAYS: Self = Self {
+        min_pairs: 0,
+        min_blocks: 0,
+    };
+    /// Every evaluation stays on the calling thread.
+    pub const NEVER: Self = Self {
+        min_pairs: usize::MAX,
+        min_blocks: usize::MAX,
+    };
+}
+
 /// Initial state of one block.
 #[derive(Clone, Debug)]
 pub struct BlockInit {
@@ -117,6 +154,8 @@ pub struct World {
     pub faces: FaceSet,
     /// Water drag, on while a rubble is generated, off for the punch (SPEC §2.5).
     pub drag: Option<WaterDrag>,
+    /// When contact evaluations go through the thread pool (not part of the physics).
+    pub parallelism: Parallelism,
     /// Blocks held fixed (see `fix_blocks`); empty: every block moves.
     fixed: Vec<bool>,
     buoyancy: Vec<Vector3<f64>>,
@@ -227,6 +266,7 @@ impl World {
             stats: StepStats::default(),
             faces: FaceSet::Boundary,
             drag: None,
+            parallelism: Parallelism::default(),
             fixed: Vec::new(),
             face_area: bodies_face_area,
             buoyancy: buoy,
@@ -385,17 +425,24 @@ impl World {
         let mut results = std::mem::take(&mut self.pair_results);
         {
             let this = &*self;
-            this.neighbours
-                .pairs()
-                .par_iter()
-                .map_init(PairScratch::default, |scratch, &(i, j)| {
-                    let (i, j) = (i as usize, j as usize);
-                    if this.is_fixed(i) && this.is_fixed(j) {
-                        return PairWrench::default();
-                    }
-                    block_pair(&law, &this.view(i), &this.view(j), faces, scratch)
-                })
-                .collect_into_vec(&mut results);
+            let pair = |scratch: &mut PairScratch, &(i, j): &(u32, u32)| {
+                let (i, j) = (i as usize, j as usize);
+                if this.is_fixed(i) && this.is_fixed(j) {
+                    return PairWrench::default();
+                }
+                block_pair(&law, &this.view(i), &this.view(j), faces, scratch)
+            };
+            let pairs = this.neighbours.pairs();
+            if pairs.len() < this.parallelism.min_pairs {
+                let mut scratch = PairScratch::default();
+                results.clear();
+                results.extend(pairs.iter().map(|p| pair(&mut scratch, p)));
+            } else {
+                pairs
+                    .par_iter()
+                    .map_init(PairScratch::default, pair)
+                    .collect_into_vec(&mut results);
+            }
         }
         self.pair_results = results;
         let t1 = Instant::now();
@@ -404,7 +451,7 @@ impl World {
         if nb > 0 {
             let mut results = std::mem::take(&mut self.boundary_results);
             let this = &*self;
-            results.par_chunks_mut(nb).enumerate().for_each(|(j, out)| {
+            let block = |(j, out): (usize, &mut [BoundaryWrench])| {
                 let (lo, hi) = &this.aabbs[j];
                 let verts = &this.world_vertices[this.vertex_offset[j]..this.vertex_offset[j + 1]];
                 for (k, bd) in this.boundaries.iter().enumerate() {
@@ -421,7 +468,12 @@ impl World {
                         BoundaryWrench::default()
                     };
                 }
-            });
+            };
+            if this.bodies.len() < this.parallelism.min_blocks {
+                results.chunks_mut(nb).enumerate().for_each(block);
+            } else {
+                results.par_chunks_mut(nb).enumerate().for_each(block);
+            }
             self.boundary_results = results;
         }
         self.timings.boundary_contacts += t1.elapsed();

@@ -1,6 +1,7 @@
 //! Determinism: the same scenario gives bitwise the same records on 1 and 2 threads.
 
 use keelsim::scenario::Scenario;
+use keelsim::world::Parallelism;
 
 use std::path::Path;
 
@@ -31,11 +32,12 @@ tilt_deg = 0.2
 seed = 5
 "#;
 
-fn run_with_threads(threads: usize, dir: &Path) -> Vec<u8> {
+fn run_with_threads(threads: usize, parallelism: Parallelism, dir: &Path) -> Vec<u8> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let sc = Scenario::parse(DENSE, "dense").unwrap();
         let (mut world, settings) = sc.build("dense").unwrap();
+        world.parallelism = parallelism;
         keelsim::run::run(&mut world, &settings, dir, false).unwrap();
         assert!(
             world.stats.active_element_pairs > 0,
@@ -56,11 +58,18 @@ fn run_with_threads(threads: usize, dir: &Path) -> Vec<u8> {
 
 #[test]
 fn dense_run_is_bitwise_identical_on_one_and_two_threads() {
+    // The pool's path is forced for the 1- and 2-thread runs (whatever the scene's size), and
+    // the calling thread's path is compared with them.
     let base = std::env::temp_dir().join(format!("keelsim_determinism_{}", std::process::id()));
-    let one = run_with_threads(1, &base.join("t1"));
-    let two = run_with_threads(2, &base.join("t2"));
+    let one = run_with_threads(1, Parallelism::ALWAYS, &base.join("t1"));
+    let two = run_with_threads(2, Parallelism::ALWAYS, &base.join("t2"));
+    let serial = run_with_threads(2, Parallelism::NEVER, &base.join("serial"));
     assert!(one.len() > 10_000);
     assert!(one == two, "blocks.csv differs between 1 and 2 threads");
+    assert!(
+        two == serial,
+        "blocks.csv differs between the pool's path and the serial one"
+    );
     let _ = std::fs::remove_dir_all(&base);
 }
 
