@@ -306,8 +306,8 @@ fn continue_plan(
                 let wanted = scenario.numerics(name).map_err(LoadError::from)?;
                 if adopt_numerics(&mut w, wanted, settings.resettle).map_err(other)? {
                     eprintln!(
-                        "keelsim: the rubble was saved with other numerics; it re-settled for {} s with the scenario's (dt = {:e} s, s = {:e} N/m², c = {:e} N s/m³) before the punch",
-                        settings.resettle, w.numerics.dt, w.numerics.penalty, w.numerics.damping
+                        "keelsim: the rubble was saved with other numerics; it re-settled for {} s with the scenario's (dt = {:e} s, s = {:e} N/m², c = {:e} N s/m³, v_ε = {:e} m/s) before the punch",
+                        settings.resettle, w.numerics.dt, w.numerics.penalty, w.numerics.damping, w.numerics.slip_epsilon
                     );
                 }
                 let (w, settled) =

@@ -55,6 +55,10 @@ pub struct Summary {
     pub dt_s: f64,
     pub penalty_n_m2: f64,
     pub damping_n_s_m3: f64,
+    /// Friction regularisation speed v_ε of the punch (m/s). Summaries written before it was
+    /// recorded ran with the default: no scenario or manifest set another then.
+    #[serde(default = "default_slip_epsilon")]
+    pub slip_epsilon_m_s: f64,
     pub friction: f64,
     pub indenter_diameter_m: f64,
     pub indenter_speed_m_s: f64,
@@ -80,6 +84,10 @@ pub struct Summary {
     /// (α in degrees, F_α in N).
     pub cone_buoyancy_n: Vec<(f64, f64)>,
     pub at_delta: Vec<AtDelta>,
+}
+
+fn default_slip_epsilon() -> f64 {
+    crate::dynamics::Numerics::default().slip_epsilon
 }
 
 fn native() -> String {
@@ -444,6 +452,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         dt_s: record.rapier.map_or(punch_numerics.dt, |r| r.dt),
         penalty_n_m2: punch_numerics.penalty,
         damping_n_s_m3: punch_numerics.damping,
+        slip_epsilon_m_s: punch_numerics.slip_epsilon,
         friction: record.punch.as_ref().map_or(rubble.numerics.friction, |p| p.friction),
         indenter_diameter_m: d,
         indenter_speed_m_s: ind.speed_m_s.unwrap_or(0.0),

@@ -152,11 +152,16 @@ overrides = { numerics = { dt_s = 1.0e-4 }, punch = { resettle_s = 0.05 } }
 [[variants]]
 name = "active_0p8m"
 overrides = { punch = { active_radius_m = 0.8 } }
+[[variants]]
+name = "slip_2e-3"
+overrides = { numerics = { slip_epsilon_m_s = 2.0e-3 }, punch = { resettle_s = 0.05 } }
 "#,
     );
     let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
-    assert_eq!(done.len(), 3);
+    assert_eq!(done.len(), 4);
     assert_eq!(done[1].summary.dt_s, 1e-4);
+    assert_eq!(done[0].summary.slip_epsilon_m_s, 1e-3);
+    assert_eq!(done[3].summary.slip_epsilon_m_s, 2e-3);
     // The far field: some of the 16 blocks (centroids beyond 0.8 m of the axis in a 3 m
     // pool) held fixed, the others moving; the kernel's work is counted in both. (Whether
     // it is smaller depends on the scene: here the few moving blocks are pressed harder into
@@ -174,6 +179,11 @@ overrides = { punch = { active_radius_m = 0.8 } }
         .find(|l| l.starts_with("| a | dt_half |"))
         .unwrap_or_else(|| panic!("{md}"));
     assert!(row.contains("+0.0 %"), "the reference against itself: {row}");
+    let slip = md
+        .lines()
+        .find(|l| l.starts_with("| a | slip_2e-3 |"))
+        .unwrap_or_else(|| panic!("{md}"));
+    assert!(slip.contains("| 2e-3 |"), "v_ε column: {slip}");
     assert!(md.contains("- quick look: `a / "), "{md}");
     assert!(dir.join("to_cost.svg").exists());
     let _ = std::fs::remove_dir_all(&dir);

@@ -49,9 +49,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     );
     let _ = writeln!(
         md,
-        "| rubble | variant | blocks | fixed | Δt (s) | s (N/m²) | c (N s/m³) | F_MAX (kN) | F_MAX error | τ_δ0 (kPa) | τ_δ0 error | wall s / simulated s | clippings / simulated s |"
+        "| rubble | variant | blocks | fixed | Δt (s) | s (N/m²) | c (N s/m³) | v_ε (m/s) | F_MAX (kN) | F_MAX error | τ_δ0 (kPa) | τ_δ0 error | wall s / simulated s | clippings / simulated s |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut points = Vec::new();
     // (wall s per simulated s, clippings per simulated s if counted, |τ error|, label)
     let mut picks: Vec<(f64, Option<f64>, f64, String)> = Vec::new();
@@ -98,13 +98,14 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let work = work_rate.map_or("–".into(), |w| format!("{w:.3e}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {fixed} | {:e} | {:e} | {:e} | {} | {} | {} | {} | {:.1} | {work} |",
+            "| {} | {} | {} | {fixed} | {:e} | {:e} | {:e} | {:e} | {} | {} | {} | {} | {:.1} | {work} |",
             f.case.rubble,
             f.case.variant,
             s.blocks,
             s.dt_s,
             s.penalty_n_m2,
             s.damping_n_s_m3,
+            s.slip_epsilon_m_s,
             s.f_max_n.map_or("–".into(), |x| format!("{:.2}", x / 1e3)),
             pct(err_f),
             s.tau_delta0_pa.map_or("–".into(), |x| format!("{:.3}", x / 1e3)),
