@@ -2,7 +2,8 @@
 //! everything the step needs (shapes by description, body states, boundaries, parameters,
 //! and the forces of the last evaluation), so that a reloaded state continues bitwise as the
 //! uninterrupted run would. Stored as JSON: serde_json writes every f64 in its shortest
-//! round-trip form, so nothing is rounded.
+//! round-trip form, so nothing is rounded. A state may also be kept gzip-compressed as
+//! `NAME.gz` (see `compressed`).
 
 use crate::dynamics::{Numerics, Physics};
 use crate::geometry::{BlockShape, ShapeSource};
@@ -11,7 +12,8 @@ use crate::scene::Boundary;
 use crate::world::{BlockInit, World};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
 
 /// One saved block.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -166,9 +168,42 @@ impl SavedState {
         std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
     }
 
+    /// Reads the state at `path`, or, if there is none, its gzip-compressed copy `path.gz`.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read saved state: {e}", path.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: not a keelsim saved state: {e}", path.display()))
+        let gz = compressed(path);
+        let (read, text) = if !path.exists() && gz.exists() {
+            let mut text = String::new();
+            std::fs::File::open(&gz)
+                .map(flate2::read::GzDecoder::new)
+                .and_then(|mut d| d.read_to_string(&mut text))
+                .map_err(|e| format!("{}: cannot read saved state: {e}", gz.display()))?;
+            (gz, text)
+        } else {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("{}: cannot read saved state: {e}", path.display()))?;
+            (path.to_path_buf(), text)
+        };
+        serde_json::from_str(&text).map_err(|e| format!("{}: not a keelsim saved state: {e}", read.display()))
     }
+}
+
+/// The gzip-compressed copy of a saved state, `NAME.gz` beside `NAME`. keelsim writes states
+/// uncompressed, but reads either, so a large state can be kept compressed (`gzip rubble.json`,
+/// e.g. to commit a rubble of 3000 blocks, ≈ 2.1 MB as JSON); `exists` and `remove` treat the
+/// two as one state.
+pub fn compressed(path: &Path) -> PathBuf {
+    let mut name = path.as_os_str().to_owned();
+    name.push(".gz");
+    PathBuf::from(name)
+}
+
+/// Whether a saved state is at `path`, uncompressed or compressed.
+pub fn exists(path: &Path) -> bool {
+    path.exists() || compressed(path).exists()
+}
+
+/// Removes the saved state at `path` in both forms (missing files are not an error).
+pub fn remove(path: &Path) {
+    let _ = std::fs::remove_file(path);
+    let _ = std::fs::remove_file(compressed(path));
 }

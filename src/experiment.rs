@@ -2,7 +2,7 @@
 //! folder holds the scenario it ran (`scenario.toml`), its plan (`plan.json`), and, while a
 //! phase is under way, `checkpoint.json`; `keelsim resume DIR` continues from there.
 
-use crate::checkpoint::SavedState;
+use crate::checkpoint::{self, SavedState};
 use crate::crosscheck::RapierScene;
 use crate::punch::{
     adopt_numerics, generate, punch, Control, GenerationOutcome, PhaseError, PhaseProgress, PunchOutcome,
@@ -80,7 +80,7 @@ pub fn start(
         serde_json::to_string_pretty(&plan).map_err(other)?,
     )
     .map_err(other)?;
-    let _ = std::fs::remove_file(dir.join("checkpoint.json"));
+    checkpoint::remove(&dir.join("checkpoint.json"));
     let record = ExperimentRecord {
         scenario: name.into(),
         ..Default::default()
@@ -100,7 +100,7 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default();
     let ckpt = dir.join("checkpoint.json");
-    let saved = if ckpt.exists() {
+    let saved = if checkpoint::exists(&ckpt) {
         Some(SavedState::load(&ckpt).map_err(other)?)
     } else {
         None
@@ -158,7 +158,7 @@ fn settle_at_punch_friction(
     }
     let settle_dir = dir.join(SETTLE_DIR);
     let done = settled_rubble(dir);
-    if done.exists() {
+    if checkpoint::exists(&done) {
         let saved = SavedState::load(&done).map_err(other)?;
         if record.settle.is_none() {
             record.settle = serde_json::from_value(saved.phase.clone()).ok();
@@ -171,7 +171,7 @@ fn settle_at_punch_friction(
         ))
     })?;
     let ckpt = settle_dir.join("checkpoint.json");
-    let (mut world, progress) = if ckpt.exists() {
+    let (mut world, progress) = if checkpoint::exists(&ckpt) {
         let saved = SavedState::load(&ckpt).map_err(other)?;
         let progress: Option<PhaseProgress> = serde_json::from_value(saved.phase.clone()).ok();
         (saved.restore().map_err(other)?, progress)

@@ -267,7 +267,8 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Analyse { dir } => {
-            let generated_only = !dir.join("force.csv").exists() && dir.join("rubble.json").exists();
+            let generated_only =
+                !dir.join("force.csv").exists() && keelsim::checkpoint::exists(&dir.join("rubble.json"));
             if generated_only {
                 let k = keelsim::report::analyse_rubble(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
                 println!("{}", serde_json::to_string_pretty(&k)?);

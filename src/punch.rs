@@ -2,7 +2,7 @@
 //! the indenter down through it and record F(δ). Each phase can be checkpointed, interrupted
 //! (Ctrl-C) and resumed, and continues bitwise as an uninterrupted run would.
 
-use crate::checkpoint::SavedState;
+use crate::checkpoint::{self, SavedState};
 use crate::dynamics::Numerics;
 use crate::output::write_vtk_mesh;
 use crate::scene::drag::WaterDrag;
@@ -408,7 +408,7 @@ pub fn generate(
         .save(&dir.join("rubble.json"))
         .map_err(PhaseError::Io)?;
     write_vtk_mesh(&dir.join("rubble.vtk"), w).map_err(io)?;
-    let _ = std::fs::remove_file(dir.join("checkpoint.json"));
+    checkpoint::remove(&dir.join("checkpoint.json"));
     Ok(outcome)
 }
 
@@ -679,7 +679,7 @@ pub fn punch<E: PunchEngine>(
         ),
     )
     .map_err(io)?;
-    let _ = std::fs::remove_file(dir.join("checkpoint.json"));
+    checkpoint::remove(&dir.join("checkpoint.json"));
     Ok(PunchOutcome {
         start_time,
         steps: steps_before + w.step_count - step0,

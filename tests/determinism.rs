@@ -181,3 +181,29 @@ seed = 2
         w.neighbour_rebuilds()
     );
 }
+
+#[test]
+fn a_compressed_saved_state_reads_as_the_uncompressed_one() {
+    use keelsim::checkpoint::{self, SavedState};
+    use std::io::Write as _;
+    let sc = Scenario::parse(DENSE, "dense").unwrap();
+    let (mut w, _) = sc.build("dense").unwrap();
+    for _ in 0..20 {
+        w.step().unwrap();
+    }
+    let path = std::env::temp_dir().join(format!("keelsim_gz_{}.json", std::process::id()));
+    SavedState::capture(&w, "checkpoint", serde_json::Value::Null)
+        .save(&path)
+        .unwrap();
+    let plain = serde_json::to_string(&SavedState::load(&path).unwrap()).unwrap();
+    let gz = checkpoint::compressed(&path);
+    let mut enc = flate2::write::GzEncoder::new(std::fs::File::create(&gz).unwrap(), flate2::Compression::default());
+    enc.write_all(&std::fs::read(&path).unwrap()).unwrap();
+    enc.finish().unwrap();
+    std::fs::remove_file(&path).unwrap();
+    assert!(checkpoint::exists(&path), "only {} is there", gz.display());
+    let unpacked = serde_json::to_string(&SavedState::load(&path).unwrap()).unwrap();
+    assert!(unpacked == plain, "the compressed state reads differently");
+    checkpoint::remove(&path);
+    assert!(!checkpoint::exists(&path) && !gz.exists());
+}

@@ -35,6 +35,7 @@ pub mod rubbles_report;
 pub mod table2_report;
 pub mod tradeoff_report;
 
+use crate::checkpoint;
 use crate::experiment::{self, Plan};
 use crate::punch::Control;
 use crate::report::Summary;
@@ -283,10 +284,10 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
     }
     let dir = root.join("runs").join(&r.name).join("generate");
     let path = dir.join("rubble.json");
-    if path.exists() {
+    if checkpoint::exists(&path) {
         return Ok((path, text));
     }
-    let rec = if dir.join("checkpoint.json").exists() {
+    let rec = if checkpoint::exists(&dir.join("checkpoint.json")) {
         say(&format!("{}: resuming the generation in {}", r.name, dir.display()));
         experiment::resume(&dir, ctl)
     } else {
@@ -424,7 +425,7 @@ pub fn run(
             c.friction,
             c.dir.display()
         ));
-        let resumable = c.dir.join("checkpoint.json").exists() && c.engine == "native";
+        let resumable = checkpoint::exists(&c.dir.join("checkpoint.json")) && c.engine == "native";
         let outcome = if resumable {
             experiment::resume(&c.dir, ctl)
         } else {

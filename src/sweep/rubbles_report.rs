@@ -39,7 +39,7 @@ pub fn generate_dir(root: &Path, r: &RubbleEntry) -> PathBuf {
 /// Reads a finished generation folder; None if it has not finished.
 fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
     let path = dir.join("experiment.json");
-    if !dir.join("rubble.json").exists() || !path.exists() {
+    if !crate::checkpoint::exists(&dir.join("rubble.json")) || !path.exists() {
         return Ok(None);
     }
     let rec: crate::experiment::ExperimentRecord =
