@@ -87,30 +87,44 @@ scenario = "tiny.toml"
 name = "b"
 scenario = "tiny.toml"
 overrides = { rubble = { seed = 6 } }
+[[variants]]
+name = "base"
+[[variants]]
+name = "as_saved"
+frictions = [0.1]
+rubbles = ["a"]
+overrides = { punch = { settle_at_lower_friction = false } }
 "#,
     );
     // In pieces: first only rubble "a" (its cases run, "b" is not even generated), then the rest.
     let first = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &["a".to_string()]).unwrap();
     assert_eq!(
         first.iter().map(|f| f.case.rubble.as_str()).collect::<Vec<_>>(),
-        ["a", "a"]
+        ["a", "a", "a"]
     );
     assert!(!dir.join("runs/b").exists());
     let unknown = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &["c".to_string()]);
     assert!(unknown.is_err_and(|e| e.contains("--only c") && e.contains("a, b")));
     let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
-    assert_eq!(done.len(), 4);
+    assert_eq!(done.len(), 5);
     // Two different rubbles: the seed override took effect. At μ = 0.1, below the μ = 0.3 the
     // rubbles formed with, each re-settled first, so its keel is measured on that rubble.
+    let run = |rubble: &str, variant: &str, mu: f64| {
+        done.iter()
+            .find(|f| f.case.rubble == rubble && f.case.variant == variant && f.case.friction == mu)
+            .unwrap()
+    };
     let h = |rubble: &str, mu: f64| {
-        let f = done
-            .iter()
-            .find(|f| f.case.rubble == rubble && f.case.friction == mu)
-            .unwrap();
+        let f = run(rubble, "base", mu);
         assert_eq!(f.summary.settle.is_some(), mu < 0.3, "{:?}", f.case);
         f.summary.h_delta0_m
     };
     assert!(h("a", 0.3) != h("b", 0.3) && h("a", 0.1) != h("b", 0.1));
+    // The reference's protocol: the saved rubble punched at μ = 0.1 as it is, so its keel is
+    // the one the μ = 0.3 run measured (bitwise: the same state, the same rule).
+    let saved = run("a", "as_saved", 0.1);
+    assert!(saved.summary.settle.is_none());
+    assert_eq!(saved.summary.h_delta0_m, h("a", 0.3));
     let md = std::fs::read_to_string(dir.join("t2.md")).unwrap();
     for mu in ["0.1", "0.3"] {
         let row = md
@@ -123,6 +137,20 @@ overrides = { rubble = { seed = 6 } }
         md.contains("re-settled rubble: a at μ 0.1") && md.contains("(re-settle + punch)"),
         "{md}"
     );
+    // Its table: μ = 0.1 from the one as-saved run, μ = 0.3 from the two base runs.
+    let protocol = md
+        .split("## The reference's protocol")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{md}"));
+    assert!(
+        protocol.contains("\n| 0.1 | 1 |") && protocol.contains("\n| 0.3 | 2 |"),
+        "{protocol}"
+    );
+    assert!(
+        md.contains("| a | 0.1 | as saved |") && md.contains("| a | 0.1 | re-settled at μ |"),
+        "{md}"
+    );
+    assert!(md.contains("μ 0.1 as saved: "), "{md}");
     for p in ["t2_fmax_h.svg", "t2_tau_h.svg", "t2_tau_porosity.svg", "t2_results.csv"] {
         assert!(dir.join(p).exists(), "{p}");
     }
