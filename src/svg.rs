@@ -13,7 +13,7 @@ const COLOURS: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",
 ];
 
-/// A named polyline; `dashed` for reference lines.
+/// A named polyline; `dashed` for reference lines (for markers: hollow circles).
 pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
@@ -189,7 +189,14 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_f
         if pts.len() == 1 || s.markers {
             for p in s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
                 let (x, y) = (f.px(p.0), f.py(p.1));
-                let _ = writeln!(o, r#"<circle cx="{x:.2}" cy="{y:.2}" r="3.5" fill="{c}"/>"#);
+                if s.dashed {
+                    let _ = writeln!(
+                        o,
+                        r#"<circle cx="{x:.2}" cy="{y:.2}" r="3.5" fill="none" stroke="{c}" stroke-width="1.5"/>"#
+                    );
+                } else {
+                    let _ = writeln!(o, r#"<circle cx="{x:.2}" cy="{y:.2}" r="3.5" fill="{c}"/>"#);
+                }
             }
         } else {
             let _ = writeln!(

@@ -194,20 +194,36 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     }
 
     // Pictures.
+    // One marker series per μ, and the as-saved runs of that μ (if any) in hollow markers of
+    // its colour.
     let by_mu = |f: &dyn Fn(&Finished) -> Option<(f64, f64)>| -> Vec<Series> {
-        mus.iter()
-            .map(|&mu| Series {
-                name: format!("μ = {mu}"),
-                points: base
-                    .iter()
-                    .filter(|r| r.case.friction == mu)
-                    .filter_map(|r| f(r))
-                    .collect(),
-                dashed: false,
-                markers: true,
-                colour: None,
-            })
-            .collect()
+        let series = |runs: &[&Finished], mu: f64, i: usize, saved: bool| Series {
+            name: if saved {
+                format!("μ = {mu}, as saved")
+            } else {
+                format!("μ = {mu}")
+            },
+            points: runs
+                .iter()
+                .filter(|r| r.case.friction == mu)
+                .filter_map(|r| f(r))
+                .collect(),
+            dashed: saved,
+            markers: true,
+            colour: Some(i),
+        };
+        let mut out: Vec<Series> = mus
+            .iter()
+            .enumerate()
+            .map(|(i, &mu)| series(&base, mu, i, false))
+            .collect();
+        out.extend(
+            mus.iter()
+                .enumerate()
+                .map(|(i, &mu)| series(&as_saved, mu, i, true))
+                .filter(|s| !s.points.is_empty()),
+        );
+        out
     };
     let mut fmax = by_mu(&|r| r.summary.f_max_n.map(|f| (r.summary.h_delta0_m, f / 1e3)));
     let mut fmax_title = "F_MAX against keel thickness".to_string();
