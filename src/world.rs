@@ -166,6 +166,8 @@ pub struct World {
     aabbs: Vec<(Point3<f64>, Point3<f64>)>,
     radius: Vec<f64>,
     pair_results: Vec<PairWrench>,
+    /// Clipping scratch of the calling thread's path (kept so that no step allocates it).
+    serial_scratch: PairScratch,
     boundary_results: Vec<BoundaryWrench>,
     total_force: Vec<Vector3<f64>>,
     total_torque: Vec<Vector3<f64>>,
@@ -276,6 +278,7 @@ impl World {
             aabbs: vec![(Point3::origin(), Point3::origin()); n],
             radius,
             pair_results: Vec::new(),
+            serial_scratch: PairScratch::default(),
             boundary_results: vec![BoundaryWrench::default(); n * nb],
             total_force: vec![Vector3::zeros(); n],
             total_torque: vec![Vector3::zeros(); n],
@@ -423,6 +426,7 @@ impl World {
         let law = self.contact_law();
         let faces = self.faces;
         let mut results = std::mem::take(&mut self.pair_results);
+        let mut scratch = std::mem::take(&mut self.serial_scratch);
         {
             let this = &*self;
             let pair = |scratch: &mut PairScratch, &(i, j): &(u32, u32)| {
@@ -434,7 +438,6 @@ impl World {
             };
             let pairs = this.neighbours.pairs();
             if pairs.len() < this.parallelism.min_pairs {
-                let mut scratch = PairScratch::default();
                 results.clear();
                 results.extend(pairs.iter().map(|p| pair(&mut scratch, p)));
             } else {
@@ -445,6 +448,7 @@ impl World {
             }
         }
         self.pair_results = results;
+        self.serial_scratch = scratch;
         let t1 = Instant::now();
         self.timings.block_contacts += t1 - t0;
         let nb = self.boundaries.len();
