@@ -84,8 +84,9 @@ fn rise_verdict(mus: &[f64], means: &[f64]) -> String {
 /// default (re-settled) one.
 pub const AS_SAVED: &str = "as_saved";
 
-/// The table of means: one row per μ over `runs`, beside the reference. Returns the means.
-fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<f64> {
+/// The table of means: one row per μ over `runs`, beside the reference, and whether the means
+/// rise with μ.
+fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) {
     let _ = writeln!(
         md,
         "| μ | runs | τ̄_δ0 (kPa) | sd (kPa) | 95 % CI (kPa) | reference τ̄_δ0 (kPa) | reference runs | difference |"
@@ -120,7 +121,7 @@ fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<f64> {
             reference.map_or("–".into(), |r| r.2.to_string()),
         );
     }
-    means
+    let _ = writeln!(md, "\nRise of τ̄_δ0 with μ: {}.\n", rise_verdict(mus, &means));
 }
 
 /// Writes `<root>/<name>.md` and its pictures.
@@ -146,8 +147,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         base.len(),
         m.rubbles.len()
     );
-    let means = means_table(&mut md, &mus, &base);
-    let _ = writeln!(md, "\nRise of τ̄_δ0 with μ: {}.\n", rise_verdict(&mus, &means));
+    means_table(&mut md, &mus, &base);
     let resettled: Vec<String> = base
         .iter()
         .filter_map(|f| {
@@ -177,11 +177,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             .filter(|f| f.summary.settle.is_none())
             .copied()
             .collect();
-        let _ = writeln!(
-            md,
-            "## The reference's protocol: every μ on the rubble as saved
-"
-        );
+        let _ = writeln!(md, "## The reference's protocol: every μ on the rubble as saved\n");
         let _ = writeln!(
             md,
             "The reference punched each generated rubble with every μ as it was. Here the runs of \
@@ -189,8 +185,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
              punched at a μ below the one it formed with; h_δ0 and η are those of the saved \
              rubble) stand in for the re-settled ones, beside the runs that needed no re-settle.\n"
         );
-        let means = means_table(&mut md, &mus, &protocol);
-        let _ = writeln!(md, "\nRise of τ̄_δ0 with μ: {}.\n", rise_verdict(&mus, &means));
+        means_table(&mut md, &mus, &protocol);
     }
 
     // Pictures.
