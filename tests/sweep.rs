@@ -169,6 +169,8 @@ overrides = { punch = { settle_at_lower_friction = false } }
 /// punch of the same rubble did, so the sweep copies that re-settled rubble rather than
 /// computing it again; the copy gives the punch bit for bit what computing it gives, and a
 /// case whose scene differs outside `[punch]` (here the sheet's friction) computes its own.
+/// The report sets the μ = 0.3 punch of the rubble formed at 0.1 beside the μ = 0.3 punch of
+/// the rubble as it formed, with the change of τ_δ0 between them.
 #[test]
 fn a_re_settle_that_another_case_already_ran_is_reused() {
     let (dir, manifest) = sweep_folder(
@@ -182,7 +184,6 @@ name = "a"
 scenario = "tiny.toml"
 [[variants]]
 name = "base"
-frictions = [0.1]
 [[variants]]
 name = "formed"
 frictions = [0.3]
@@ -194,9 +195,13 @@ overrides = { punch = { settle_friction = 0.1 }, sheet = { friction = 0.3 } }
 "#,
     );
     let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
-    assert_eq!(done.len(), 3);
-    let (base, formed, sheet) = (&done[0], &done[1], &done[2]);
-    assert_eq!((base.case.friction, formed.case.friction), (0.1, 0.3));
+    assert_eq!(done.len(), 4);
+    let (base, as_formed, formed, sheet) = (&done[0], &done[1], &done[2], &done[3]);
+    assert_eq!(
+        (base.case.friction, as_formed.case.friction, formed.case.friction),
+        (0.1, 0.3, 0.3)
+    );
+    assert_eq!(as_formed.summary.rubble_friction, Some(0.3));
     assert_eq!(
         formed.summary.settle_reused_from.as_deref(),
         Some(base.case.dir.display().to_string().as_str())
@@ -234,6 +239,20 @@ overrides = { punch = { settle_friction = 0.1 }, sheet = { friction = 0.3 } }
         "{formed_table}"
     );
     assert!(formed_table.contains("`formed`") && !formed_table.contains("`formed_sheet`"));
+    // Beside the same rubble punched at μ = 0.3 as it formed: the change that formation makes.
+    let change = keelsim::sweep::percent(keelsim::sweep::relative_change(
+        formed.summary.tau_delta0_pa,
+        as_formed.summary.tau_delta0_pa,
+    ));
+    let pair = formed_table
+        .lines()
+        .find(|l| l.starts_with("| a | 0.3 | 0.3 |"))
+        .unwrap_or_else(|| panic!("no pair row: {formed_table}"));
+    assert!(pair.contains(&format!("| {change} |")), "{pair}");
+    assert!(
+        formed_table.contains(&format!("over 1 pair on 1 rubble: {change}")),
+        "{formed_table}"
+    );
     assert!(md.contains("the re-settle copied from"), "{md}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -110,10 +110,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         }
     }
     if !ratios.is_empty() {
-        let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
-        let (lo, hi) = ratios
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &r| (a.0.min(r), a.1.max(r)));
+        let (mean, lo, hi) = super::mean_and_range(&ratios);
         let _ = writeln!(
             md,
             "\nRatio rapier / native of F_MAX over the {} pairs: mean {:.2}, range {:.2}–{:.2}.\n",

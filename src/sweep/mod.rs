@@ -72,6 +72,14 @@ pub fn relative_change(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     Some(a? / b? - 1.0)
 }
 
+/// Mean, smallest and largest of `v` (NaN, +∞, −∞ when empty).
+pub fn mean_and_range(v: &[f64]) -> (f64, f64, f64) {
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
+    (v.iter().sum::<f64>() / v.len() as f64, lo, hi)
+}
+
 /// A relative change as a signed percentage with one decimal ("–" if missing or not finite).
 pub fn percent(e: Option<f64>) -> String {
     match e {

@@ -113,6 +113,73 @@ fn formed_at_lowest(rows: &[Finished], mu_low: f64) -> Vec<&Finished> {
         .collect()
 }
 
+/// Each run of `formed` beside the run of the same rubble and μ among `as_saved` that punched
+/// that rubble as it was saved (no re-settle), where one finished: the same rubble and punch,
+/// only the μ the rubble formed at differs.
+fn paired_as_saved<'a>(formed: &[&'a Finished], as_saved: &[&'a Finished]) -> Vec<(&'a Finished, &'a Finished)> {
+    formed
+        .iter()
+        .filter_map(|f| {
+            let g = as_saved.iter().find(|g| {
+                g.case.rubble == f.case.rubble && g.case.friction == f.case.friction && g.summary.settle.is_none()
+            })?;
+            Some((*g, *f))
+        })
+        .collect()
+}
+
+/// Rubble by rubble, the change of τ_δ0 (and of F_MAX and h_δ0 behind it) from punching the
+/// rubble as it formed to punching it formed again at `mu_low`, and the mean change.
+fn formation_pairs_table(md: &mut String, mu_low: f64, pairs: &[(&Finished, &Finished)]) {
+    use super::{percent, relative_change};
+    let _ = writeln!(
+        md,
+        "Rubble by rubble, against the same rubble punched at the same μ as it formed (its base \
+         run, no re-settle): the change the formation μ makes to τ_δ0, and to F_MAX and h_δ0 \
+         (τ_δ0 = F_MAX / (π d h_δ0)).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| rubble | μ | formed at μ | τ_δ0 as formed (kPa) | τ_δ0 formed at μ {mu_low} (kPa) | τ_δ0 change | F_MAX change | h_δ0 change | η as formed → at μ {mu_low} |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let mut changes = Vec::new();
+    for (saved, formed) in pairs {
+        let (a, b) = (&saved.summary, &formed.summary);
+        let tau = relative_change(b.tau_delta0_pa, a.tau_delta0_pa);
+        changes.extend(tau.filter(|t| t.is_finite()));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.3} → {:.3} |",
+            formed.case.rubble,
+            formed.case.friction,
+            a.rubble_friction.map_or("–".into(), |m| m.to_string()),
+            a.tau_delta0_pa.map_or("–".into(), kpa),
+            b.tau_delta0_pa.map_or("–".into(), kpa),
+            percent(tau),
+            percent(relative_change(b.f_max_n, a.f_max_n)),
+            percent(relative_change(Some(b.h_delta0_m), Some(a.h_delta0_m))),
+            a.porosity,
+            b.porosity,
+        );
+    }
+    if !changes.is_empty() {
+        let rubbles: std::collections::BTreeSet<&str> = pairs.iter().map(|p| p.1.case.rubble.as_str()).collect();
+        let (mean, lo, hi) = super::mean_and_range(&changes);
+        let _ = writeln!(
+            md,
+            "\nMean change of τ_δ0 over {} pair{} on {} rubble{}: {} (from {} to {}).\n",
+            changes.len(),
+            if changes.len() == 1 { "" } else { "s" },
+            rubbles.len(),
+            if rubbles.len() == 1 { "" } else { "s" },
+            percent(Some(mean)),
+            percent(Some(lo)),
+            percent(Some(hi)),
+        );
+    }
+}
+
 /// The table of means: one row per μ over `runs`, beside the reference, and whether the means
 /// rise with μ.
 fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) {
@@ -243,6 +310,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             variants.iter().map(|v| format!("`{v}`")).collect::<Vec<_>>().join(", ")
         );
         means_table(&mut md, &mus, &formed);
+        let pairs = paired_as_saved(&formed_above, &base);
+        if !pairs.is_empty() {
+            formation_pairs_table(&mut md, mu_low, &pairs);
+        }
     }
 
     // Pictures.
