@@ -140,6 +140,16 @@ overrides = { punch = { settle_at_lower_friction = false } }
             .find(|l| l.starts_with(&format!("| {mu} | 2 |")))
             .unwrap_or_else(|| panic!("{md}"));
         assert!(row.contains(" … "), "no confidence interval: {row}");
+        // The same mean, with its runs, in the protocols' summary at the top.
+        let mean = row.split('|').nth(3).unwrap().trim();
+        let glance = md
+            .lines()
+            .find(|l| l.starts_with("| keelsim's default"))
+            .unwrap_or_else(|| panic!("{md}"));
+        assert!(
+            glance.contains(&format!(" {mean} kPa, ")) && glance.contains("(2 runs)"),
+            "{glance}"
+        );
     }
     assert!(
         md.contains("re-settled rubble: a at μ 0.1") && md.contains("(re-settle + punch)"),

@@ -181,14 +181,15 @@ fn formation_pairs_table(md: &mut String, mu_low: f64, pairs: &[(&Finished, &Fin
 }
 
 /// The table of means: one row per μ over `runs`, beside the reference, and whether the means
-/// rise with μ.
-fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) {
+/// rise with μ. Returns (runs, mean τ_δ0 in Pa) for each μ, NaN where none finished.
+fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<(usize, f64)> {
     let _ = writeln!(
         md,
         "| μ | runs | τ̄_δ0 (kPa) | sd (kPa) | 95 % CI (kPa) | reference τ̄_δ0 (kPa) | reference runs | difference |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     let mut means = Vec::new();
+    let mut counts = Vec::new();
     for &mu in mus {
         let v: Vec<f64> = runs
             .iter()
@@ -197,6 +198,7 @@ fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) {
             .collect();
         let (mean, sd, ci) = mean_sd_ci(&v);
         means.push(mean);
+        counts.push(v.len());
         let reference = REFERENCE.iter().find(|r| (r.0 - mu).abs() < 1e-9);
         let diff = match reference {
             Some(r) if mean.is_finite() => format!("{:+.0} %", 100.0 * (mean / r.1 - 1.0)),
@@ -218,6 +220,79 @@ fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) {
         );
     }
     let _ = writeln!(md, "\nRise of τ̄_δ0 with μ: {}.\n", rise_verdict(mus, &means));
+    counts.into_iter().zip(means).collect()
+}
+
+/// The goal of SPEC §6 for one protocol: the μ whose mean τ̄_δ0 is within 10 % of the
+/// reference's, and the μ with no finished run.
+fn goal_verdict(mus: &[f64], means: &[(usize, f64)]) -> String {
+    let within = |mu: f64, mean: f64| {
+        REFERENCE
+            .iter()
+            .find(|r| (r.0 - mu).abs() < 1e-9)
+            .is_some_and(|r| (mean / r.1 - 1.0).abs() <= 0.10)
+    };
+    let list = |pick: &dyn Fn(f64, f64) -> bool| -> Vec<String> {
+        mus.iter()
+            .zip(means)
+            .filter(|(&mu, &(_, mean))| pick(mu, mean))
+            .map(|(mu, _)| mu.to_string())
+            .collect()
+    };
+    let met = list(&|mu, mean| mean.is_finite() && within(mu, mean));
+    let missed = list(&|mu, mean| mean.is_finite() && !within(mu, mean));
+    let none = list(&|_, mean| !mean.is_finite());
+    let mut parts = Vec::new();
+    match (met.is_empty(), missed.is_empty()) {
+        (_, true) if !met.is_empty() => parts.push(format!("met at every μ with runs ({})", met.join(", "))),
+        (true, _) if !missed.is_empty() => parts.push(format!("missed at μ {}", missed.join(", "))),
+        (false, false) => parts.push(format!(
+            "met at μ {}; missed at μ {}",
+            met.join(", "),
+            missed.join(", ")
+        )),
+        _ => {}
+    }
+    if !none.is_empty() {
+        parts.push(format!("no run yet at μ {}", none.join(", ")));
+    }
+    parts.join("; ")
+}
+
+/// The protocols side by side: for each μ the mean τ̄_δ0, its difference from the reference
+/// and the runs behind it; whether the goal (each mean within 10 %) is met and the rise with μ
+/// reproduced.
+fn glance(mus: &[f64], protocols: &[(&str, Vec<(usize, f64)>)]) -> String {
+    let mut md = String::from("## At a glance\n\n| protocol |");
+    for mu in mus {
+        let _ = write!(md, " μ = {mu} |");
+    }
+    md.push_str(" each mean within 10 % | rise with μ |\n|---|");
+    md.push_str(&"---|".repeat(mus.len() + 2));
+    md.push('\n');
+    for (name, rows) in protocols {
+        let _ = write!(md, "| {name} |");
+        for (&mu, &(n, mean)) in mus.iter().zip(rows) {
+            let diff = REFERENCE
+                .iter()
+                .find(|r| (r.0 - mu).abs() < 1e-9)
+                .map_or("–".into(), |r| format!("{:+.0} %", 100.0 * (mean / r.1 - 1.0)));
+            if mean.is_finite() {
+                let _ = write!(
+                    md,
+                    " {} kPa, {diff} ({n} run{}) |",
+                    kpa(mean),
+                    if n == 1 { "" } else { "s" }
+                );
+            } else {
+                md.push_str(" – |");
+            }
+        }
+        let means: Vec<f64> = rows.iter().map(|r| r.1).collect();
+        let _ = writeln!(md, " {} | {} |", goal_verdict(mus, rows), rise_verdict(mus, &means));
+    }
+    md.push('\n');
+    md
 }
 
 /// Writes `<root>/<name>.md` and its pictures.
@@ -251,7 +326,12 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         m.rubbles.len(),
         as_saved.len()
     );
-    means_table(&mut md, &mus, &base);
+    let glance_at = md.len();
+    let _ = writeln!(md, "## keelsim's default protocol: re-settled below the formation μ\n");
+    let mut protocols = vec![(
+        "keelsim's default (re-settled below the formation μ)",
+        means_table(&mut md, &mus, &base),
+    )];
     let resettled: Vec<String> = base
         .iter()
         .filter_map(|f| {
@@ -289,7 +369,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
              punched at a μ below the one it formed with; h_δ0 and η are those of the saved \
              rubble) stand in for the re-settled ones, beside the runs that needed no re-settle.\n"
         );
-        means_table(&mut md, &mus, &protocol);
+        protocols.push((
+            "the reference's (every μ on the rubble as saved)",
+            means_table(&mut md, &mus, &protocol),
+        ));
     }
     let mu_low = mus.first().copied().unwrap_or(f64::NAN);
     let formed = formed_at_lowest(rows, mu_low);
@@ -309,12 +392,17 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
              rubble.\n",
             variants.iter().map(|v| format!("`{v}`")).collect::<Vec<_>>().join(", ")
         );
-        means_table(&mut md, &mus, &formed);
+        protocols.push((
+            "every μ on the rubble formed at the smallest μ",
+            means_table(&mut md, &mus, &formed),
+        ));
         let pairs = paired_as_saved(&formed_above, &base);
         if !pairs.is_empty() {
             formation_pairs_table(&mut md, mu_low, &pairs);
         }
     }
+
+    md.insert_str(glance_at, &glance(&mus, &protocols));
 
     // Pictures.
     // One marker series per μ, and the as-saved runs and the runs on the rubble formed at the
@@ -585,6 +673,24 @@ mod tests {
         assert_eq!(
             rise_verdict(&mus, &[1.0, f64::NAN, f64::NAN]),
             "not enough finished runs to tell"
+        );
+    }
+
+    #[test]
+    fn the_goal_is_judged_at_each_mu_against_ten_percent() {
+        let mus = [0.1, 0.3, 0.6];
+        // 1.17, 1.44, 1.67 kPa: −7 %, −18 %, +9.6 %.
+        assert_eq!(
+            goal_verdict(&mus, &[(4, 1090.0), (4, 1180.0), (4, 1830.0)]),
+            "met at μ 0.1, 0.6; missed at μ 0.3"
+        );
+        assert_eq!(
+            goal_verdict(&mus, &[(4, 1090.0), (1, 1330.0), (0, f64::NAN)]),
+            "met at every μ with runs (0.1, 0.3); no run yet at μ 0.6"
+        );
+        assert_eq!(
+            goal_verdict(&mus, &[(4, 900.0), (4, 1100.0), (4, 1300.0)]),
+            "missed at μ 0.1, 0.3, 0.6"
         );
     }
 
