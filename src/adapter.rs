@@ -26,9 +26,11 @@ pub fn aabb(mins: &Point3<f64>, maxs: &Point3<f64>) -> Aabb {
     Aabb::new(to_parry(&mins.coords), to_parry(&maxs.coords))
 }
 
-/// Convex hull of a point set through parry: the hull's vertices and its outward-oriented
-/// triangles (indices into the returned vertices).
-pub fn convex_hull(points: &[Point3<f64>]) -> Result<(Vec<Point3<f64>>, Vec<[u32; 3]>), String> {
+/// A convex hull: its vertices and its outward-oriented triangles (indices into the vertices).
+pub type Hull = (Vec<Point3<f64>>, Vec<[u32; 3]>);
+
+/// Convex hull of a point set through parry.
+pub fn convex_hull(points: &[Point3<f64>]) -> Result<Hull, String> {
     let pts: Vec<GlamVector> = points.iter().map(|p| to_parry(&p.coords)).collect();
     let (verts, tris) =
         parry3d_f64::transformation::try_convex_hull(&pts).map_err(|e| format!("convex hull failed: {e:?}"))?;

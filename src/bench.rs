@@ -71,6 +71,9 @@ pub fn packed_rubble(n: usize, seed: u64, tilt_deg: f64, numerics: Numerics) -> 
     World::new(shapes, &inits, boundaries, Physics::default(), numerics).expect("bench rubble is valid")
 }
 
+/// A block's pose: rotation and centroid (m).
+pub type Pose = (Matrix3<f64>, Vector3<f64>);
+
 /// The kernel benchmark configurations: a lower 1.1 × 0.2 × 1.1 m box at the origin (no
 /// rotation) and 64 poses (rotation, centroid) of an equal upper box per case:
 ///
@@ -80,7 +83,7 @@ pub fn packed_rubble(n: usize, seed: u64, tilt_deg: f64, numerics: Numerics) -> 
 /// - `corner_on_face`: tilted about two axes, one corner 5 mm in;
 /// - `culled_early`: boxes whose bounding spheres overlap but whose boxes do not, rejected
 ///   before any clipping (most neighbour-list pairs of a rubble).
-pub fn kernel_cases() -> (BlockShape, Vec<(&'static str, Vec<(Matrix3<f64>, Vector3<f64>)>)>) {
+pub fn kernel_cases() -> (BlockShape, Vec<(&'static str, Vec<Pose>)>) {
     let sh = BlockShape::cuboid([1.1, 0.2, 1.1], 920.0).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let small = 0.05f64.to_radians();
@@ -98,10 +101,8 @@ pub fn kernel_cases() -> (BlockShape, Vec<(&'static str, Vec<(Matrix3<f64>, Vect
         }
         y
     }
-    let cases: [(
-        &'static str,
-        Box<dyn Fn(&mut rand_chacha::ChaCha8Rng) -> (Matrix3<f64>, Vector3<f64>)>,
-    ); 4] = [
+    type DrawPose = Box<dyn Fn(&mut rand_chacha::ChaCha8Rng) -> Pose>;
+    let cases: [(&'static str, DrawPose); 4] = [
         (
             "face_on_face",
             Box::new(move |rng| {

@@ -400,7 +400,7 @@ pub fn generate(
     let mut last_ckpt = Instant::now();
     let mut settled = false;
     loop {
-        if w.step_count % every == 0 {
+        if w.step_count.is_multiple_of(every) {
             // Checkpoint first, so that a resumed run rewrites this check's row itself.
             let progress = || PhaseProgress {
                 phase: "generation".into(),

@@ -55,18 +55,18 @@ fn random_rotation(rng: &mut ChaCha8Rng) -> Matrix3<f64> {
     Rotation3::from_scaled_axis(axis * 2.0).into_inner()
 }
 
+/// Two shapes and their poses: (shape a, shape b, centroid a, rotation a, centroid b, rotation b).
+type PosedPair = (
+    BlockShape,
+    BlockShape,
+    Vector3<f64>,
+    Matrix3<f64>,
+    Vector3<f64>,
+    Matrix3<f64>,
+);
+
 /// ≥ 100 random element pairs that overlap (nonzero force), with their poses.
-fn random_overlapping_pairs(
-    n: usize,
-    seed: u64,
-) -> Vec<(
-    BlockShape,
-    BlockShape,
-    Vector3<f64>,
-    Matrix3<f64>,
-    Vector3<f64>,
-    Matrix3<f64>,
-)> {
+fn random_overlapping_pairs(n: usize, seed: u64) -> Vec<PosedPair> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
     let mut scratch = PairScratch::default();

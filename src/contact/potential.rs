@@ -103,10 +103,8 @@ pub fn polygon_in_tetra(
     }
     let c = argmin(&mean);
     let mut order = [c, 0, 0, 0];
-    let mut i = 1;
-    for m in (0..4).filter(|&m| m != c) {
-        order[i] = m;
-        i += 1;
+    for (slot, m) in order[1..].iter_mut().zip((0..4).filter(|&m| m != c)) {
+        *slot = m;
     }
     tournament(lam, c, &order[1..], target, normal, levels, &mut out);
     out

@@ -156,7 +156,8 @@ pub fn layout(spec: &RubbleSpec, pool: f64, top_y: f64) -> Result<RubbleLayout, 
     let mut blocks = Vec::with_capacity(spec.blocks);
     // Placed boxes: centre, rotation, half extents, bounding radius; hashed on a grid of
     // cells as wide as the largest block's diameter.
-    let mut placed: Vec<(Vector3<f64>, Matrix3<f64>, Vector3<f64>, f64)> = Vec::with_capacity(spec.blocks);
+    type Placed = (Vector3<f64>, Matrix3<f64>, Vector3<f64>, f64);
+    let mut placed: Vec<Placed> = Vec::with_capacity(spec.blocks);
     let cell = 2.0 * (0.25 * l_max * l_max * 2.0 + 0.25 * spec.thickness * spec.thickness).sqrt() + spec.release_gap;
     let mut grid: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = std::collections::HashMap::new();
     let key = |p: &Vector3<f64>| {
