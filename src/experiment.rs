@@ -171,9 +171,12 @@ fn settle_at_punch_friction(
     let settle_dir = dir.join(SETTLE_DIR);
     let done = settled_rubble(dir);
     if checkpoint::exists(&done) {
+        // Re-settled before (an earlier leg of this run, or copied from another run by a
+        // sweep): record it now, so that a punch interrupted from here resumes knowing it.
         let saved = SavedState::load(&done).map_err(other)?;
         if record.settle.is_none() {
             record.settle = serde_json::from_value(saved.phase.clone()).ok();
+            save_record(dir, record)?;
         }
         let mut w = saved.restore().map_err(other)?;
         w.numerics.friction = punch_mu;
@@ -228,7 +231,28 @@ fn settle_at_punch_friction(
     Ok((world, true))
 }
 
-fn save_record(dir: &Path, r: &ExperimentRecord) -> Result<(), ExperimentError> {
+/// Fills in the re-settle of a punch run whose record lacks it from `<run>/settle/rubble.json`:
+/// a punch with a re-settled rubble started from it. Records that keelsim wrote before
+/// 2026-12-13 lack it when the re-settle had been copied by a sweep (or finished in an earlier
+/// leg) and the punch was then interrupted and resumed. Points a finished punch's `rubble` at
+/// the re-settled rubble too. Returns whether the record changed.
+pub fn recover_settle(dir: &Path, record: &mut ExperimentRecord) -> Result<bool, String> {
+    let settled = settled_rubble(dir);
+    if record.settle.is_some() || !checkpoint::exists(&settled) {
+        return Ok(false);
+    }
+    let saved = SavedState::load(&settled)?;
+    record.settle = Some(
+        serde_json::from_value(saved.phase.clone())
+            .map_err(|e| format!("{}: no re-settle record in its phase: {e}", settled.display()))?,
+    );
+    if record.punch.is_some() {
+        record.rubble = Some(settled);
+    }
+    Ok(true)
+}
+
+pub(crate) fn save_record(dir: &Path, r: &ExperimentRecord) -> Result<(), ExperimentError> {
     std::fs::write(
         dir.join("experiment.json"),
         serde_json::to_string_pretty(r).map_err(other)?,
@@ -336,6 +360,7 @@ fn continue_plan(
             record.punch = Some(punch(&mut scene, &settings, dir, ctl, None)?);
         } else {
             let (mut world, resume_progress) = if in_phase("punch") {
+                recover_settle(dir, &mut record).map_err(other)?;
                 if record.settle.is_some() {
                     used = settled_rubble(dir);
                 }

@@ -222,8 +222,15 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         .map_err(|e| format!("{}: {e}", dir.join("scenario.toml").display()))?;
     let name = dir.join("scenario.toml").display().to_string();
     let sc = Scenario::parse(&text, &name).map_err(err)?;
-    let record: ExperimentRecord =
+    let mut record: ExperimentRecord =
         serde_json::from_str(&std::fs::read_to_string(dir.join("experiment.json")).map_err(err)?).map_err(err)?;
+    if crate::experiment::recover_settle(dir, &mut record)? {
+        crate::experiment::save_record(dir, &record).map_err(err)?;
+        eprintln!(
+            "keelsim: {}: experiment.json lacked the re-settle the punch started from; recovered from settle/rubble.json and saved",
+            dir.display()
+        );
+    }
     let rubble_path = record.rubble.clone().ok_or("the run has no rubble")?;
     let rubble = SavedState::load(&rubble_path)?.restore()?;
     let ind = sc.indenter.as_ref().ok_or("the scenario has no [indenter]")?;

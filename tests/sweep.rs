@@ -267,6 +267,55 @@ overrides = { punch = { settle_friction = 0.1 }, sheet = { friction = 0.3 } }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A punch that starts from a re-settle the sweep copied, interrupted and resumed, is still
+/// measured on the re-settled rubble: its keel is the one the donor (the base run at μ = 0.1,
+/// punched on the same re-settled rubble) measured, to the last bit.
+#[test]
+fn a_punch_on_a_copied_re_settle_resumes_on_that_rubble() {
+    let header = "name = \"resume_copy\"\nreport = \"none\"\nfrictions = [0.1, 0.3]\n[[rubbles]]\nname = \"a\"\nscenario = \"tiny.toml\"\n[[variants]]\nname = \"base\"\nfrictions = [0.1]\n";
+    let (dir, manifest) = sweep_folder("resume_copy", header);
+    let donor = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
+    assert_eq!(donor.len(), 1);
+    let formed =
+        "[[variants]]\nname = \"formed\"\nfrictions = [0.3]\noverrides = { punch = { settle_friction = 0.1 } }\n";
+    std::fs::write(&manifest, format!("{header}{formed}")).unwrap();
+    let ctl = Control {
+        checkpoint_every: std::time::Duration::from_secs(3600),
+        ..Control::default()
+    };
+    ctl.interrupt.store(true, std::sync::atomic::Ordering::SeqCst);
+    let e = keelsim::sweep::run(&manifest, &ctl, true, 1, &[]).unwrap_err();
+    let case = dir.join("runs/a/native-formed-mu0p30");
+    assert!(keelsim::checkpoint::exists(&case.join("checkpoint.json")), "{e}");
+    assert!(
+        case.join("settle/reused_from.txt").exists(),
+        "the re-settle was not copied: {e}"
+    );
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
+    let resumed = done.iter().find(|f| f.case.variant == "formed").unwrap();
+    let s = &resumed.summary;
+    assert!(
+        s.settle.is_some() && s.rubble_friction == Some(0.1),
+        "{:?}",
+        s.rubble_friction
+    );
+    assert_eq!(
+        (s.h_delta0_m, s.porosity),
+        (donor[0].summary.h_delta0_m, donor[0].summary.porosity)
+    );
+    // A record as keelsim wrote it before this was mended (no re-settle, the saved rubble as
+    // the punch's): `keelsim analyse` recovers the re-settle and measures the same keel.
+    let path = case.join("experiment.json");
+    let mut record: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    record["settle"] = serde_json::Value::Null;
+    record["rubble"] = serde_json::json!(dir.join("runs/a/generate/rubble.json"));
+    std::fs::write(&path, record.to_string()).unwrap();
+    let again = keelsim::report::analyse(&case).unwrap();
+    assert_eq!((again.h_delta0_m, again.tau_delta0_pa), (s.h_delta0_m, s.tau_delta0_pa));
+    assert!(std::fs::read_to_string(&path).unwrap().contains("settle/rubble.json"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// An interrupted sweep stops with the case in progress saved and says how to go on; run
 /// again, it resumes that case and finishes the ensemble.
 #[test]
