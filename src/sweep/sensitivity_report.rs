@@ -32,7 +32,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         "| rubble | μ | variant | blocks | rubble formed at μ | sheet μ | indenter speed (mm/s) | δ_max (mm) | h_δ0 (m) | porosity | plateau (mm) | F_MAX (kN) | F_MAX change | τ_δ0 (kPa) | τ_δ0 change |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    // (variant, τ_δ0 changes over the rubbles)
+    // (variant, τ_δ0 changes over its runs)
     let mut by_variant: Vec<(String, Vec<f64>)> = Vec::new();
     for f in rows {
         let s = &f.summary;
@@ -73,13 +73,11 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         );
     }
     let _ = writeln!(md, "\n## Mean change of τ_δ0 per variant\n");
-    let _ = writeln!(md, "| variant | rubbles | mean change | range |");
+    // One change per run: a variant punched at two μ on a rubble counts twice.
+    let _ = writeln!(md, "| variant | runs | mean change | range |");
     let _ = writeln!(md, "|---|---|---|---|");
     for (v, ds) in &by_variant {
-        let mean = ds.iter().sum::<f64>() / ds.len() as f64;
-        let (lo, hi) = ds
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &d| (a.min(d), b.max(d)));
+        let (mean, lo, hi) = super::mean_and_range(ds);
         let _ = writeln!(
             md,
             "| {v} | {} | {} | {} … {} |",
