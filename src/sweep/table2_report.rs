@@ -11,6 +11,11 @@ use std::path::Path;
 /// The reference's Table 2: (μ, τ̄_δ0 in Pa, runs behind the mean).
 pub const REFERENCE: [(f64, f64, usize); 3] = [(0.1, 1170.0, 26), (0.3, 1440.0, 18), (0.6, 1670.0, 3)];
 
+/// The reference's row at `mu`, if it has one.
+fn reference_at(mu: f64) -> Option<&'static (f64, f64, usize)> {
+    REFERENCE.iter().find(|r| (r.0 - mu).abs() < 1e-9)
+}
+
 /// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom (table to 30,
 /// then the normal's 1.96).
 pub fn t975(dof: usize) -> f64 {
@@ -199,7 +204,7 @@ fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<(usize, 
         let (mean, sd, ci) = mean_sd_ci(&v);
         means.push(mean);
         counts.push(v.len());
-        let reference = REFERENCE.iter().find(|r| (r.0 - mu).abs() < 1e-9);
+        let reference = reference_at(mu);
         let diff = match reference {
             Some(r) if mean.is_finite() => format!("{:+.0} %", 100.0 * (mean / r.1 - 1.0)),
             _ => "–".into(),
@@ -226,12 +231,7 @@ fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<(usize, 
 /// The goal of SPEC §6 for one protocol: the μ whose mean τ̄_δ0 is within 10 % of the
 /// reference's, and the μ with no finished run.
 fn goal_verdict(mus: &[f64], means: &[(usize, f64)]) -> String {
-    let within = |mu: f64, mean: f64| {
-        REFERENCE
-            .iter()
-            .find(|r| (r.0 - mu).abs() < 1e-9)
-            .is_some_and(|r| (mean / r.1 - 1.0).abs() <= 0.10)
-    };
+    let within = |mu: f64, mean: f64| reference_at(mu).is_some_and(|r| (mean / r.1 - 1.0).abs() <= 0.10);
     let list = |pick: &dyn Fn(f64, f64) -> bool| -> Vec<String> {
         mus.iter()
             .zip(means)
@@ -273,10 +273,7 @@ fn glance(mus: &[f64], protocols: &[(&str, Vec<(usize, f64)>)]) -> String {
     for (name, rows) in protocols {
         let _ = write!(md, "| {name} |");
         for (&mu, &(n, mean)) in mus.iter().zip(rows) {
-            let diff = REFERENCE
-                .iter()
-                .find(|r| (r.0 - mu).abs() < 1e-9)
-                .map_or("–".into(), |r| format!("{:+.0} %", 100.0 * (mean / r.1 - 1.0)));
+            let diff = reference_at(mu).map_or("–".into(), |r| format!("{:+.0} %", 100.0 * (mean / r.1 - 1.0)));
             if mean.is_finite() {
                 let _ = write!(
                     md,
