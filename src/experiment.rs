@@ -175,7 +175,7 @@ fn settle_at_punch_friction(
         // sweep): record it now, so that a punch interrupted from here resumes knowing it.
         let saved = SavedState::load(&done).map_err(other)?;
         if record.settle.is_none() {
-            record.settle = serde_json::from_value(saved.phase.clone()).ok();
+            record.settle = Some(settle_outcome(&saved, &done).map_err(other)?);
             save_record(dir, record)?;
         }
         let mut w = saved.restore().map_err(other)?;
@@ -241,15 +241,17 @@ pub fn recover_settle(dir: &Path, record: &mut ExperimentRecord) -> Result<bool,
     if record.settle.is_some() || !checkpoint::exists(&settled) {
         return Ok(false);
     }
-    let saved = SavedState::load(&settled)?;
-    record.settle = Some(
-        serde_json::from_value(saved.phase.clone())
-            .map_err(|e| format!("{}: no re-settle record in its phase: {e}", settled.display()))?,
-    );
+    record.settle = Some(settle_outcome(&SavedState::load(&settled)?, &settled)?);
     if record.punch.is_some() {
         record.rubble = Some(settled);
     }
     Ok(true)
+}
+
+/// The re-settle's record kept in its rubble (`path`) as the saved state's phase.
+fn settle_outcome(saved: &SavedState, path: &Path) -> Result<GenerationOutcome, String> {
+    serde_json::from_value(saved.phase.clone())
+        .map_err(|e| format!("{}: no re-settle record in its phase: {e}", path.display()))
 }
 
 pub(crate) fn save_record(dir: &Path, r: &ExperimentRecord) -> Result<(), ExperimentError> {

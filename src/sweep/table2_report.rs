@@ -16,6 +16,24 @@ fn reference_at(mu: f64) -> Option<&'static (f64, f64, usize)> {
     REFERENCE.iter().find(|r| (r.0 - mu).abs() < 1e-9)
 }
 
+/// The difference of a mean τ̄_δ0 (Pa) at `mu` from the reference's, as "+x %" ("–" without
+/// a reference or a mean).
+fn difference(mu: f64, mean: f64) -> String {
+    match reference_at(mu) {
+        Some(r) if mean.is_finite() => format!("{:+.0} %", 100.0 * (mean / r.1 - 1.0)),
+        _ => "–".into(),
+    }
+}
+
+/// "s" unless `n` is one.
+fn plural(n: usize) -> &'static str {
+    if n == 1 {
+        ""
+    } else {
+        "s"
+    }
+}
+
 /// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom (table to 30,
 /// then the normal's 1.96).
 pub fn t975(dof: usize) -> f64 {
@@ -118,14 +136,14 @@ fn formed_at_lowest(rows: &[Finished], mu_low: f64) -> Vec<&Finished> {
         .collect()
 }
 
-/// Each run of `formed` beside the run of the same rubble and μ among `as_saved` that punched
+/// Each run of `formed` beside the run of the same rubble and μ among `runs` that punched
 /// that rubble as it was saved (no re-settle), where one finished: the same rubble and punch,
 /// only the μ the rubble formed at differs.
-fn paired_as_saved<'a>(formed: &[&'a Finished], as_saved: &[&'a Finished]) -> Vec<(&'a Finished, &'a Finished)> {
+fn paired_as_saved<'a>(formed: &[&'a Finished], runs: &[&'a Finished]) -> Vec<(&'a Finished, &'a Finished)> {
     formed
         .iter()
         .filter_map(|f| {
-            let g = as_saved.iter().find(|g| {
+            let g = runs.iter().find(|g| {
                 g.case.rubble == f.case.rubble && g.case.friction == f.case.friction && g.summary.settle.is_none()
             })?;
             Some((*g, *f))
@@ -175,9 +193,9 @@ fn formation_pairs_table(md: &mut String, mu_low: f64, pairs: &[(&Finished, &Fin
             md,
             "\nMean change of τ_δ0 over {} pair{} on {} rubble{}: {} (from {} to {}).\n",
             changes.len(),
-            if changes.len() == 1 { "" } else { "s" },
+            plural(changes.len()),
             rubbles.len(),
-            if rubbles.len() == 1 { "" } else { "s" },
+            plural(rubbles.len()),
             percent(Some(mean)),
             percent(Some(lo)),
             percent(Some(hi)),
@@ -193,8 +211,7 @@ fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<(usize, 
         "| μ | runs | τ̄_δ0 (kPa) | sd (kPa) | 95 % CI (kPa) | reference τ̄_δ0 (kPa) | reference runs | difference |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
-    let mut means = Vec::new();
-    let mut counts = Vec::new();
+    let mut rows = Vec::new();
     for &mu in mus {
         let v: Vec<f64> = runs
             .iter()
@@ -202,13 +219,9 @@ fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<(usize, 
             .filter_map(|f| f.summary.tau_delta0_pa)
             .collect();
         let (mean, sd, ci) = mean_sd_ci(&v);
-        means.push(mean);
-        counts.push(v.len());
+        rows.push((v.len(), mean));
         let reference = reference_at(mu);
-        let diff = match reference {
-            Some(r) if mean.is_finite() => format!("{:+.0} %", 100.0 * (mean / r.1 - 1.0)),
-            _ => "–".into(),
-        };
+        let diff = difference(mu, mean);
         let ci = if ci.is_finite() {
             format!("{} … {}", kpa(mean - ci), kpa(mean + ci))
         } else {
@@ -224,8 +237,9 @@ fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<(usize, 
             reference.map_or("–".into(), |r| r.2.to_string()),
         );
     }
+    let means: Vec<f64> = rows.iter().map(|r| r.1).collect();
     let _ = writeln!(md, "\nRise of τ̄_δ0 with μ: {}.\n", rise_verdict(mus, &means));
-    counts.into_iter().zip(means).collect()
+    rows
 }
 
 /// The goal of SPEC §6 for one protocol: the μ whose mean τ̄_δ0 is within 10 % of the
@@ -273,13 +287,13 @@ fn glance(mus: &[f64], protocols: &[(&str, Vec<(usize, f64)>)]) -> String {
     for (name, rows) in protocols {
         let _ = write!(md, "| {name} |");
         for (&mu, &(n, mean)) in mus.iter().zip(rows) {
-            let diff = reference_at(mu).map_or("–".into(), |r| format!("{:+.0} %", 100.0 * (mean / r.1 - 1.0)));
             if mean.is_finite() {
                 let _ = write!(
                     md,
-                    " {} kPa, {diff} ({n} run{}) |",
+                    " {} kPa, {} ({n} run{}) |",
                     kpa(mean),
-                    if n == 1 { "" } else { "s" }
+                    difference(mu, mean),
+                    plural(n)
                 );
             } else {
                 md.push_str(" – |");
