@@ -69,10 +69,12 @@ impl Frame {
     }
 }
 
-fn axes(o: &mut String, f: &Frame, title: &str, xlabel: &str, ylabel: &str) {
+/// The axes, ticks, labels and title of a figure `width` wide (≥ W: a long legend widens the
+/// right margin, the plot area stays the same).
+fn axes(o: &mut String, f: &Frame, width: f64, title: &str, xlabel: &str, ylabel: &str) {
     let _ = writeln!(
         o,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/>"#
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{H}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/>"#
     );
     let _ = writeln!(
         o,
@@ -123,18 +125,53 @@ fn axes(o: &mut String, f: &Frame, title: &str, xlabel: &str, ylabel: &str) {
     );
 }
 
-/// The i-th legend entry in the right margin: a line sample in colour `c` and the name.
-fn legend_entry(o: &mut String, i: usize, c: &str, dash: &str, name: &str) {
+/// How a series is drawn, in the plot and in its legend entry.
+#[derive(Clone, Copy)]
+enum Glyph {
+    /// A line, dashed or solid.
+    Line { dashed: bool },
+    /// Circle markers, hollow or filled.
+    Marker { hollow: bool },
+}
+
+const DASH: &str = r#" stroke-dasharray="6,4""#;
+
+/// A marker at pixel (x, y) in colour `c`.
+fn marker(o: &mut String, x: f64, y: f64, c: &str, hollow: bool) {
+    if hollow {
+        let _ = writeln!(
+            o,
+            r#"<circle cx="{x:.2}" cy="{y:.2}" r="3.5" fill="none" stroke="{c}" stroke-width="1.5"/>"#
+        );
+    } else {
+        let _ = writeln!(o, r#"<circle cx="{x:.2}" cy="{y:.2}" r="3.5" fill="{c}"/>"#);
+    }
+}
+
+/// The i-th legend entry in the right margin: a sample of the series' glyph in colour `c`
+/// and the name.
+fn legend_entry(o: &mut String, i: usize, c: &str, glyph: Glyph, name: &str) {
     let ly = T + 15.0 + 18.0 * i as f64;
-    let _ = writeln!(
-        o,
-        r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#,
-        W - R + 10.0,
-        W - R + 30.0,
-        W - R + 35.0,
-        ly + 4.0,
-        esc(name)
-    );
+    match glyph {
+        Glyph::Line { dashed } => {
+            let _ = write!(
+                o,
+                r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{}/>"#,
+                W - R + 10.0,
+                W - R + 30.0,
+                if dashed { DASH } else { "" }
+            );
+        }
+        Glyph::Marker { hollow } => marker(o, W - R + 20.0, ly, c, hollow),
+    }
+    let _ = writeln!(o, r#"<text x="{}" y="{}">{}</text>"#, W - R + 35.0, ly + 4.0, esc(name));
+}
+
+/// The figure width that fits the longest legend name (about 7 px a character at font size
+/// 12) in the right margin; W when every name fits in the standard margin.
+fn width_for_legend<'a>(names: impl Iterator<Item = &'a str>) -> f64 {
+    let longest = names.map(|n| n.chars().count()).max().unwrap_or(0) as f64;
+    W.max(W - R + 35.0 + 7.0 * longest + 10.0)
 }
 
 fn fmt(v: f64) -> String {
@@ -162,9 +199,22 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo, hi)
 }
 
-/// A line plot of several series. Axis ranges cover all points (y from 0 when `y_from_zero`).
+/// A line plot of several series. Axis ranges cover all points (y from 0 when `y_from_zero`);
+/// a plot with markers pads x too, so that no marker sits on the frame.
 pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_from_zero: bool) -> String {
-    let (x0, x1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let glyph = |s: &Series| {
+        let finite = s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()).count();
+        if s.markers || finite == 1 {
+            Glyph::Marker { hollow: s.dashed }
+        } else {
+            Glyph::Line { dashed: s.dashed }
+        }
+    };
+    let (mut x0, mut x1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    if series.iter().any(|s| matches!(glyph(s), Glyph::Marker { .. })) {
+        let pad = 0.04 * (x1 - x0);
+        (x0, x1) = (x0 - pad, x1 + pad);
+    }
     let (mut y0, mut y1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
     if y_from_zero {
         y0 = y0.min(0.0);
@@ -176,36 +226,28 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_f
         y: (y0 - if y_from_zero && y0 == 0.0 { 0.0 } else { pad }, y1 + pad),
     };
     let mut o = String::new();
-    axes(&mut o, &f, title, xlabel, ylabel);
+    let width = width_for_legend(series.iter().map(|s| s.name.as_str()));
+    axes(&mut o, &f, width, title, xlabel, ylabel);
     for (i, s) in series.iter().enumerate() {
         let c = COLOURS[s.colour.unwrap_or(i) % COLOURS.len()];
-        let pts: Vec<String> = s
-            .points
-            .iter()
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
-            .map(|p| format!("{:.2},{:.2}", f.px(p.0), f.py(p.1)))
-            .collect();
-        let dash = if s.dashed { r#" stroke-dasharray="6,4""# } else { "" };
-        if pts.len() == 1 || s.markers {
-            for p in s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
-                let (x, y) = (f.px(p.0), f.py(p.1));
-                if s.dashed {
-                    let _ = writeln!(
-                        o,
-                        r#"<circle cx="{x:.2}" cy="{y:.2}" r="3.5" fill="none" stroke="{c}" stroke-width="1.5"/>"#
-                    );
-                } else {
-                    let _ = writeln!(o, r#"<circle cx="{x:.2}" cy="{y:.2}" r="3.5" fill="{c}"/>"#);
+        let finite = || s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
+        match glyph(s) {
+            Glyph::Marker { hollow } => {
+                for p in finite() {
+                    marker(&mut o, f.px(p.0), f.py(p.1), c, hollow);
                 }
             }
-        } else {
-            let _ = writeln!(
-                o,
-                r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="1.5"{dash}/>"#,
-                pts.join(" ")
-            );
+            Glyph::Line { dashed } => {
+                let pts: Vec<String> = finite().map(|p| format!("{:.2},{:.2}", f.px(p.0), f.py(p.1))).collect();
+                let _ = writeln!(
+                    o,
+                    r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="1.5"{}/>"#,
+                    pts.join(" "),
+                    if dashed { DASH } else { "" }
+                );
+            }
         }
-        legend_entry(&mut o, i, c, dash, &s.name);
+        legend_entry(&mut o, i, c, glyph(s), &s.name);
     }
     o.push_str("</svg>\n");
     o
@@ -233,7 +275,7 @@ pub fn cell_map(
         y: (y_top - ny as f64 * dy, y_top),
     };
     let mut o = String::new();
-    axes(&mut o, &f, title, xlabel, ylabel);
+    axes(&mut o, &f, W, title, xlabel, ylabel);
     let colour = |v: f64| {
         let t = ((v - vmin) / (vmax - vmin).max(1e-12)).clamp(0.0, 1.0);
         let (r, g, b) = (255.0 * t, 255.0 * (1.0 - (2.0 * t - 1.0).abs()), 255.0 * (1.0 - t));
@@ -297,7 +339,14 @@ pub fn polygons(title: &str, xlabel: &str, ylabel: &str, polys: &[Vec<(f64, f64)
         y: (y0, y1),
     };
     let mut o = String::new();
-    axes(&mut o, &f, title, xlabel, ylabel);
+    axes(
+        &mut o,
+        &f,
+        width_for_legend(marks.iter().map(|s| s.name.as_str())),
+        title,
+        xlabel,
+        ylabel,
+    );
     for p in polys {
         let pts: Vec<String> = p.iter().map(|q| format!("{:.1},{:.1}", f.px(q.0), f.py(q.1))).collect();
         let _ = writeln!(
@@ -318,7 +367,7 @@ pub fn polygons(title: &str, xlabel: &str, ylabel: &str, polys: &[Vec<(f64, f64)
             r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
             pts.join(" ")
         );
-        legend_entry(&mut o, i, c, "", &s.name);
+        legend_entry(&mut o, i, c, Glyph::Line { dashed: false }, &s.name);
     }
     o.push_str("</svg>\n");
     o
@@ -386,5 +435,34 @@ mod tests {
             true,
         );
         assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>") && s.contains("a&lt;b"));
+    }
+
+    /// A marker series shows its marker in the legend, keeps its markers off the frame and
+    /// widens the figure for a long name; a line plot with short names keeps the standard size.
+    #[test]
+    fn a_marker_series_has_a_marker_legend_and_room() {
+        let series = |name: &str, markers: bool| Series {
+            name: name.into(),
+            points: vec![(1.0, 1.0), (2.0, 3.0)],
+            dashed: true,
+            markers,
+            colour: None,
+        };
+        let long = "μ = 0.3, formed at μ = 0.1";
+        let s = line_plot("τ", "h [m]", "τ [kPa]", &[series(long, true)], true);
+        // Two hollow markers in the plot and one in the legend, no line.
+        assert_eq!(s.matches(r##"fill="none" stroke="#1f77b4""##).count(), 3, "{s}");
+        assert!(!s.contains("<polyline") && !s.contains(r##"stroke="#1f77b4" stroke-width="2""##));
+        let width = W - R + 35.0 + 7.0 * long.chars().count() as f64 + 10.0;
+        assert!(s.contains(&format!(r#"width="{width}""#)) && width > W);
+        // x padded by 4 % of the span: the first marker 4 % of the plot width inside the frame.
+        let x_first = L + 0.04 / 1.08 * (W - L - R);
+        assert!(s.contains(&format!(r#"cx="{x_first:.2}""#)), "{s}");
+        let lines = line_plot("F", "δ", "F", &[series("a", false)], true);
+        assert!(lines.contains(&format!(r#"width="{W}""#)) && lines.contains("<polyline"));
+        assert!(
+            lines.contains(&format!(r#"points="{L:.2},"#)),
+            "a line plot is not padded: {lines}"
+        );
     }
 }
