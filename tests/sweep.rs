@@ -269,13 +269,24 @@ overrides = { punch = { settle_friction = 0.1 }, sheet = { friction = 0.3 } }
 
 /// A punch that starts from a re-settle the sweep copied, interrupted and resumed, is still
 /// measured on the re-settled rubble: its keel is the one the donor (the base run at μ = 0.1,
-/// punched on the same re-settled rubble) measured, to the last bit.
+/// punched on the same re-settled rubble) measured, to the last bit. The donor's rubble is
+/// kept compressed, as a full-scale one is.
 #[test]
 fn a_punch_on_a_copied_re_settle_resumes_on_that_rubble() {
     let header = "name = \"resume_copy\"\nreport = \"none\"\nfrictions = [0.1, 0.3]\n[[rubbles]]\nname = \"a\"\nscenario = \"tiny.toml\"\n[[variants]]\nname = \"base\"\nfrictions = [0.1]\n";
     let (dir, manifest) = sweep_folder("resume_copy", header);
     let donor = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
     assert_eq!(donor.len(), 1);
+    // The donor's re-settled rubble compressed, as keelsim keeps a full-scale one
+    // (`rubble.json.gz`): the copy must read and carry that form too.
+    let settled = donor[0].case.dir.join("settle/rubble.json");
+    let mut gz = flate2::write::GzEncoder::new(
+        std::fs::File::create(keelsim::checkpoint::compressed(&settled)).unwrap(),
+        flate2::Compression::default(),
+    );
+    std::io::Write::write_all(&mut gz, &std::fs::read(&settled).unwrap()).unwrap();
+    gz.finish().unwrap();
+    std::fs::remove_file(&settled).unwrap();
     let formed =
         "[[variants]]\nname = \"formed\"\nfrictions = [0.3]\noverrides = { punch = { settle_friction = 0.1 } }\n";
     std::fs::write(&manifest, format!("{header}{formed}")).unwrap();

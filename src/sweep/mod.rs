@@ -351,8 +351,9 @@ fn reuse_settle(c: &Case, text: &str, source: &Path, cases: &[Case]) -> Result<O
         if settle_inputs(&theirs).as_ref() != Some(&mine) {
             continue;
         }
-        let file = checkpoint::existing(&donor);
-        if checkpoint::SavedState::load(&file)?.numerics.friction != mu {
+        // `load` takes the state's name and reads whichever form holds it (a full-scale
+        // rubble is kept compressed, `rubble.json.gz`); the copy is of that file.
+        if checkpoint::SavedState::load(&donor)?.numerics.friction != mu {
             continue;
         }
         let io = |e: std::io::Error| format!("{}: {e}", settle.display());
@@ -368,7 +369,7 @@ fn reuse_settle(c: &Case, text: &str, source: &Path, cases: &[Case]) -> Result<O
             copy(&log)?;
         }
         // The rubble last: its presence is what the experiment looks for.
-        copy(&file)?;
+        copy(&checkpoint::existing(&donor))?;
         std::fs::write(settle.join(SETTLE_REUSED_FROM), format!("{}\n", d.dir.display())).map_err(io)?;
         return Ok(Some(d.dir.clone()));
     }
