@@ -363,6 +363,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         dashed: false,
         markers: false,
         colour: None,
+        tags: Vec::new(),
     }];
     if let Some(p) = plat {
         series.push(Series {
@@ -371,6 +372,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             dashed: true,
             markers: false,
             colour: None,
+            tags: Vec::new(),
         });
     }
     let title = format!(
@@ -391,6 +393,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             dashed: false,
             markers: false,
             colour: None,
+            tags: Vec::new(),
         })
         .collect();
     std::fs::write(
@@ -414,6 +417,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
                 dashed: false,
                 markers: false,
                 colour: None,
+                tags: Vec::new(),
             }],
             true,
         ),
@@ -430,6 +434,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             dashed: false,
             markers: false,
             colour: None,
+            tags: Vec::new(),
         },
         Series {
             name: "indenter".into(),
@@ -437,6 +442,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             dashed: false,
             markers: false,
             colour: None,
+            tags: Vec::new(),
         },
     ];
     std::fs::write(

@@ -23,6 +23,9 @@ pub struct Series {
     /// Palette index of its colour (None: the series' own index), so that related series
     /// (one quantity from two engines) can share a colour.
     pub colour: Option<usize>,
+    /// Short texts written beside the markers, one per point in order (empty: none), so that
+    /// the points of one series can be told apart.
+    pub tags: Vec<String>,
 }
 
 fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
@@ -58,6 +61,8 @@ fn esc(s: &str) -> String {
 struct Frame {
     x: (f64, f64),
     y: (f64, f64),
+    /// y on a logarithmic scale (the range then positive).
+    y_log: bool,
 }
 
 impl Frame {
@@ -65,7 +70,26 @@ impl Frame {
         L + (x - self.x.0) / (self.x.1 - self.x.0) * (W - L - R)
     }
     fn py(&self, y: f64) -> f64 {
-        H - B - (y - self.y.0) / (self.y.1 - self.y.0) * (H - T - B)
+        let t = if self.y_log {
+            (y.log10() - self.y.0.log10()) / (self.y.1.log10() - self.y.0.log10())
+        } else {
+            (y - self.y.0) / (self.y.1 - self.y.0)
+        };
+        H - B - t * (H - T - B)
+    }
+    /// The y ticks: round values, or every power of ten (with 2 and 5 between when the
+    /// range spans under two decades) on a log scale.
+    fn y_ticks(&self) -> Vec<f64> {
+        if !self.y_log {
+            return nice_ticks(self.y.0, self.y.1);
+        }
+        let (k0, k1) = (self.y.0.log10().floor() as i32, self.y.1.log10().ceil() as i32);
+        let steps: &[f64] = if k1 - k0 <= 2 { &[1.0, 2.0, 5.0] } else { &[1.0] };
+        (k0..=k1)
+            .flat_map(|k| steps.iter().map(move |m| m * 10f64.powi(k)))
+            .map(|t| fmt(t).parse::<f64>().unwrap_or(t))
+            .filter(|t| *t >= self.y.0 * (1.0 - 1e-9) && *t <= self.y.1 * (1.0 + 1e-9))
+            .collect()
     }
 }
 
@@ -99,7 +123,7 @@ fn axes(o: &mut String, f: &Frame, width: f64, title: &str, xlabel: &str, ylabel
             fmt(t)
         );
     }
-    for t in nice_ticks(f.y.0, f.y.1) {
+    for t in f.y_ticks() {
         let y = f.py(t);
         let _ = writeln!(
             o,
@@ -202,43 +226,93 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 /// A line plot of several series. Axis ranges cover all points (y from 0 when `y_from_zero`);
 /// a plot with markers pads x too, so that no marker sits on the frame.
 pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_from_zero: bool) -> String {
+    plot(
+        title,
+        xlabel,
+        ylabel,
+        series,
+        if y_from_zero { YAxis::FromZero } else { YAxis::Fit },
+    )
+}
+
+/// As `line_plot`, with y on a logarithmic scale (for errors that span decades); points with
+/// y ≤ 0 are left out.
+pub fn line_plot_log_y(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
+    plot(title, xlabel, ylabel, series, YAxis::Log)
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum YAxis {
+    Fit,
+    FromZero,
+    Log,
+}
+
+fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_axis: YAxis) -> String {
+    let shown = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite() && (y_axis != YAxis::Log || p.1 > 0.0);
     let glyph = |s: &Series| {
-        let finite = s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()).count();
-        if s.markers || finite == 1 {
+        if s.markers || s.points.iter().filter(shown).count() == 1 {
             Glyph::Marker { hollow: s.dashed }
         } else {
             Glyph::Line { dashed: s.dashed }
         }
     };
-    let (mut x0, mut x1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let (mut x0, mut x1) = range(series.iter().flat_map(|s| s.points.iter().filter(shown).map(|p| p.0)));
     if series.iter().any(|s| matches!(glyph(s), Glyph::Marker { .. })) {
         let pad = 0.04 * (x1 - x0);
         (x0, x1) = (x0 - pad, x1 + pad);
     }
-    let (mut y0, mut y1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
-    if y_from_zero {
-        y0 = y0.min(0.0);
-        y1 = y1.max(0.0);
-    }
-    let pad = 0.05 * (y1 - y0);
+    let (y0, y1) = range(series.iter().flat_map(|s| s.points.iter().filter(shown).map(|p| p.1)));
+    let y = match y_axis {
+        YAxis::Log if y0 > 0.0 => {
+            // A tenth of the log span beyond the points at either end.
+            let pad = 10f64.powf(0.05 * (y1 / y0).log10().max(0.2));
+            (y0 / pad, y1 * pad)
+        }
+        YAxis::Log => (0.1, 1.0),
+        YAxis::FromZero => {
+            let (y0, y1) = (y0.min(0.0), y1.max(0.0));
+            let pad = 0.05 * (y1 - y0);
+            (y0 - if y0 == 0.0 { 0.0 } else { pad }, y1 + pad)
+        }
+        YAxis::Fit => {
+            let pad = 0.05 * (y1 - y0);
+            (y0 - pad, y1 + pad)
+        }
+    };
     let f = Frame {
         x: (x0, x1),
-        y: (y0 - if y_from_zero && y0 == 0.0 { 0.0 } else { pad }, y1 + pad),
+        y,
+        y_log: y_axis == YAxis::Log,
     };
     let mut o = String::new();
     let width = width_for_legend(series.iter().map(|s| s.name.as_str()));
     axes(&mut o, &f, width, title, xlabel, ylabel);
     for (i, s) in series.iter().enumerate() {
         let c = COLOURS[s.colour.unwrap_or(i) % COLOURS.len()];
-        let finite = || s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
         match glyph(s) {
             Glyph::Marker { hollow } => {
-                for p in finite() {
-                    marker(&mut o, f.px(p.0), f.py(p.1), c, hollow);
+                for (k, p) in s.points.iter().enumerate().filter(|(_, p)| shown(p)) {
+                    let (x, y) = (f.px(p.0), f.py(p.1));
+                    marker(&mut o, x, y, c, hollow);
+                    if let Some(tag) = s.tags.get(k) {
+                        let _ = writeln!(
+                            o,
+                            r#"<text x="{:.2}" y="{:.2}" font-size="10" fill="{c}">{}</text>"#,
+                            x + 5.0,
+                            y - 4.0,
+                            esc(tag)
+                        );
+                    }
                 }
             }
             Glyph::Line { dashed } => {
-                let pts: Vec<String> = finite().map(|p| format!("{:.2},{:.2}", f.px(p.0), f.py(p.1))).collect();
+                let pts: Vec<String> = s
+                    .points
+                    .iter()
+                    .filter(shown)
+                    .map(|p| format!("{:.2},{:.2}", f.px(p.0), f.py(p.1)))
+                    .collect();
                 let _ = writeln!(
                     o,
                     r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="1.5"{}/>"#,
@@ -273,6 +347,7 @@ pub fn cell_map(
     let f = Frame {
         x: (0.0, nx as f64 * dx),
         y: (y_top - ny as f64 * dy, y_top),
+        y_log: false,
     };
     let mut o = String::new();
     axes(&mut o, &f, W, title, xlabel, ylabel);
@@ -337,6 +412,7 @@ pub fn polygons(title: &str, xlabel: &str, ylabel: &str, polys: &[Vec<(f64, f64)
     let f = Frame {
         x: (x0, x1),
         y: (y0, y1),
+        y_log: false,
     };
     let mut o = String::new();
     axes(
@@ -431,6 +507,7 @@ mod tests {
                 dashed: false,
                 markers: false,
                 colour: None,
+                tags: Vec::new(),
             }],
             true,
         );
@@ -447,6 +524,7 @@ mod tests {
             dashed: true,
             markers,
             colour: None,
+            tags: Vec::new(),
         };
         let long = "μ = 0.3, formed at μ = 0.1";
         let s = line_plot("τ", "h [m]", "τ [kPa]", &[series(long, true)], true);
@@ -464,5 +542,40 @@ mod tests {
             lines.contains(&format!(r#"points="{L:.2},"#)),
             "a line plot is not padded: {lines}"
         );
+    }
+
+    /// On a log scale the y ticks are powers of ten, a point at y ≤ 0 is left out (with its
+    /// tag), and each shown marker carries its tag.
+    #[test]
+    fn a_log_plot_has_decade_ticks_and_tagged_markers() {
+        let s = line_plot_log_y(
+            "e",
+            "cost",
+            "error [%]",
+            &[Series {
+                name: "knob".into(),
+                points: vec![(1.0, 0.5), (2.0, 50.0), (3.0, 0.0)],
+                dashed: false,
+                markers: true,
+                colour: None,
+                tags: vec!["low".into(), "high".into(), "zero".into()],
+            }],
+        );
+        for tick in [">1<", ">10<"] {
+            assert!(s.contains(tick), "no tick {tick}: {s}");
+        }
+        assert!(
+            s.contains(">low<") && s.contains(">high<") && !s.contains(">zero<"),
+            "{s}"
+        );
+        // Two markers in the plot, one in the legend.
+        assert_eq!(s.matches("<circle").count(), 3, "{s}");
+        // Equal ratios are equal distances: 0.5 → 50 spans two decades, centred in the frame.
+        let f = Frame {
+            x: (0.0, 1.0),
+            y: (0.5 / 10f64.powf(0.1), 50.0 * 10f64.powf(0.1)),
+            y_log: true,
+        };
+        assert!((f.py(5.0) - (f.py(0.5) + f.py(50.0)) / 2.0).abs() < 1e-9);
     }
 }

@@ -189,6 +189,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                         dashed: e == "rapier",
                         markers: false,
                         colour: Some(k),
+                        tags: Vec::new(),
                     });
                 }
             }

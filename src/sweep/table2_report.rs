@@ -429,6 +429,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             dashed: !label.is_empty(),
             markers: true,
             colour: Some(i),
+            tags: Vec::new(),
         };
         let mut out: Vec<Series> = mus
             .iter()
@@ -458,7 +459,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let (h0, h1) = (0.8 * h0, 1.2 * h1);
         fmax_title = format!("F_MAX against keel thickness; F_α at the mean porosity {eta:.2}");
         let phys = crate::dynamics::Physics::default();
-        for &(alpha, _) in &s.cone_buoyancy_n {
+        // F_α in colours after the three of the μ, so that no curve takes a μ's colour.
+        for (k, &(alpha, _)) in s.cone_buoyancy_n.iter().enumerate() {
             fmax.push(Series {
                 name: format!("F_α, α = {alpha}°"),
                 points: (0..=20)
@@ -478,7 +480,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                     .collect(),
                 dashed: true,
                 markers: false,
-                colour: None,
+                colour: Some(mus.len() + k),
+                tags: Vec::new(),
             });
         }
     }

@@ -44,7 +44,6 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         "| rubble | variant | blocks | fixed | Δt (s) | s (N/m²) | c (N s/m³) | v_ε (m/s) | F_MAX (kN) | F_MAX error | τ_δ0 (kPa) | τ_δ0 error | wall s / simulated s | clippings / simulated s |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let mut points = Vec::new();
     // (wall s per simulated s, clippings per simulated s if counted, |τ error|, label)
     let mut picks: Vec<(f64, Option<f64>, f64, String)> = Vec::new();
     for f in rows {
@@ -81,7 +80,6 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let sim = punch_simulated_s(s);
         let work_rate = (work > 0 && sim > 0.0).then(|| work as f64 / sim);
         if err.is_finite() && c.is_finite() {
-            points.push((c, 100.0 * err.abs(), label.clone()));
             picks.push((c, work_rate, err.abs(), label));
         }
         let work = work_rate.map_or("–".into(), |w| format!("{w:.3e}"));
@@ -144,25 +142,48 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     }
     let _ = writeln!(md, "- quick look: {}", pick(QUICK_LOOK_ERROR));
     let _ = writeln!(md, "- paper: {}\n", pick(PAPER_ERROR));
-    let series: Vec<Series> = points
-        .iter()
-        .map(|(c, e, l)| Series {
-            name: l.clone(),
-            points: vec![(*c, *e)],
-            dashed: false,
-            markers: true,
-            colour: None,
-        })
-        .collect();
+    // One colour per knob (the variant name up to its first '_': dt, penalty, damping, …;
+    // another rubble's runs in their own), each point tagged with the rest of its name.
+    // Cost as the picks take it; the reference itself (error 0) has no place on the log scale.
+    let mut series: Vec<Series> = Vec::new();
+    for p in picks.iter().filter(|p| p.2 > 0.0) {
+        let (rubble, variant) = p.3.split_once(" / ").unwrap_or((p.3.as_str(), ""));
+        let (knob, setting) = variant.split_once('_').unwrap_or((variant, ""));
+        let name = if rubble == rows.first().map_or("", |r| r.case.rubble.as_str()) {
+            knob.to_string()
+        } else {
+            format!("{rubble} / {knob}")
+        };
+        let x = if by_work { p.1.unwrap_or(f64::NAN) } else { p.0 };
+        let i = match series.iter().position(|s| s.name == name) {
+            Some(i) => i,
+            None => {
+                series.push(Series {
+                    name,
+                    points: Vec::new(),
+                    dashed: false,
+                    markers: true,
+                    colour: None,
+                    tags: Vec::new(),
+                });
+                series.len() - 1
+            }
+        };
+        series[i].points.push((x, 100.0 * p.2));
+        series[i].tags.push(setting.to_string());
+    }
     let file = format!("{}_cost.svg", m.name);
     std::fs::write(
         root.join(&file),
-        svg::line_plot(
+        svg::line_plot_log_y(
             "Error of τ_δ0 against cost",
-            "wall s per simulated s",
+            if by_work {
+                "face–element clippings per simulated s"
+            } else {
+                "wall s per simulated s"
+            },
             "|τ_δ0 error| [%]",
             &series,
-            true,
         ),
     )
     .map_err(|e| e.to_string())?;
