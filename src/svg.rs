@@ -198,7 +198,12 @@ fn width_for_legend<'a>(names: impl Iterator<Item = &'a str>) -> f64 {
     W.max(W - R + 35.0 + 7.0 * longest + 10.0)
 }
 
+/// A tick label: plain decimals, or mantissa and exponent from 1e5 up (5e7, 1.5e8), which a
+/// reader takes in at a glance where 150000000 needs counting.
 fn fmt(v: f64) -> String {
+    if v.abs() >= 1e5 {
+        return format!("{v:e}");
+    }
     let s = format!("{v:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" {
@@ -485,6 +490,10 @@ mod tests {
     fn ticks_are_round_and_cover_the_range() {
         assert_eq!(nice_ticks(0.0, 0.7), vec![0.0, 0.2, 0.4, 0.6]);
         assert_eq!(nice_ticks(0.0, 0.5), vec![0.0, 0.1, 0.2, 0.3, 0.4, 0.5]);
+        assert_eq!(
+            [5e7, 1.5e8, 0.25, 40.0, -0.0].map(fmt),
+            ["5e7", "1.5e8", "0.25", "40", "0"].map(String::from)
+        );
         let t = nice_ticks(-2.3, 41.0);
         assert!(t[0] >= -2.3 && *t.last().unwrap() <= 41.0 && t.len() >= 4);
     }
