@@ -44,8 +44,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         "| rubble | variant | blocks | fixed | Δt (s) | s (N/m²) | c (N s/m³) | v_ε (m/s) | F_MAX (kN) | F_MAX error | τ_δ0 (kPa) | τ_δ0 error | wall s / simulated s | clippings / simulated s |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    // (wall s per simulated s, clippings per simulated s if counted, |τ error|, label)
-    let mut picks: Vec<(f64, Option<f64>, f64, String)> = Vec::new();
+    // (wall s per simulated s, clippings per simulated s if counted, |τ error|, the run)
+    let mut picks: Vec<(f64, Option<f64>, f64, &Finished)> = Vec::new();
     for f in rows {
         let s = &f.summary;
         let own = m
@@ -72,7 +72,6 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         // τ_δ0 is what Table 2 compares; it also carries the keel geometry (h_δ0).
         let err = rel(s.tau_delta0_pa, refr.and_then(|r| r.summary.tau_delta0_pa));
         let c = cost(f);
-        let label = format!("{} / {}", f.case.rubble, f.case.variant);
         let (fixed, work) = s
             .punch
             .as_ref()
@@ -80,7 +79,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let sim = punch_simulated_s(s);
         let work_rate = (work > 0 && sim > 0.0).then(|| work as f64 / sim);
         if err.is_finite() && c.is_finite() {
-            picks.push((c, work_rate, err.abs(), label));
+            picks.push((c, work_rate, err.abs(), f));
         }
         let work = work_rate.map_or("–".into(), |w| format!("{w:.3e}"));
         let _ = writeln!(
@@ -112,13 +111,15 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         picks
             .iter()
             .find(|p| p.2 <= bound)
-            .map_or("none of the variants".to_string(), |p| match (by_work, p.1) {
-                (true, Some(w)) => format!(
-                    "`{}` ({w:.3e} clippings per simulated s, {:.1} % off)",
-                    p.3,
-                    100.0 * p.2
-                ),
-                _ => format!("`{}` ({:.1} s per simulated s, {:.1} % off)", p.3, p.0, 100.0 * p.2),
+            .map_or("none of the variants".to_string(), |p| {
+                let label = format!("{} / {}", p.3.case.rubble, p.3.case.variant);
+                match (by_work, p.1) {
+                    (true, Some(w)) => format!(
+                        "`{label}` ({w:.3e} clippings per simulated s, {:.1} % off)",
+                        100.0 * p.2
+                    ),
+                    _ => format!("`{label}` ({:.1} s per simulated s, {:.1} % off)", p.0, 100.0 * p.2),
+                }
             })
     };
     let _ = writeln!(md, "\n## Picks\n");
@@ -147,12 +148,12 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     // Cost as the picks take it; the reference itself (error 0) has no place on the log scale.
     let mut series: Vec<Series> = Vec::new();
     for p in picks.iter().filter(|p| p.2 > 0.0) {
-        let (rubble, variant) = p.3.split_once(" / ").unwrap_or((p.3.as_str(), ""));
-        let (knob, setting) = variant.split_once('_').unwrap_or((variant, ""));
-        let name = if rubble == rows.first().map_or("", |r| r.case.rubble.as_str()) {
+        let case = &p.3.case;
+        let (knob, setting) = case.variant.split_once('_').unwrap_or((case.variant.as_str(), ""));
+        let name = if rows.first().is_some_and(|r| r.case.rubble == case.rubble) {
             knob.to_string()
         } else {
-            format!("{rubble} / {knob}")
+            format!("{} / {knob}", case.rubble)
         };
         let x = if by_work { p.1.unwrap_or(f64::NAN) } else { p.0 };
         let i = match series.iter().position(|s| s.name == name) {
