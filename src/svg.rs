@@ -255,15 +255,19 @@ enum YAxis {
 
 fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_axis: YAxis) -> String {
     let shown = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite() && (y_axis != YAxis::Log || p.1 > 0.0);
-    let glyph = |s: &Series| {
-        if s.markers || s.points.iter().filter(shown).count() == 1 {
-            Glyph::Marker { hollow: s.dashed }
-        } else {
-            Glyph::Line { dashed: s.dashed }
-        }
-    };
+    // How each series is drawn, decided once: markers, or a single shown point, else a line.
+    let glyphs: Vec<Glyph> = series
+        .iter()
+        .map(|s| {
+            if s.markers || s.points.iter().filter(shown).count() == 1 {
+                Glyph::Marker { hollow: s.dashed }
+            } else {
+                Glyph::Line { dashed: s.dashed }
+            }
+        })
+        .collect();
     let (mut x0, mut x1) = range(series.iter().flat_map(|s| s.points.iter().filter(shown).map(|p| p.0)));
-    if series.iter().any(|s| matches!(glyph(s), Glyph::Marker { .. })) {
+    if glyphs.iter().any(|g| matches!(g, Glyph::Marker { .. })) {
         let pad = 0.04 * (x1 - x0);
         (x0, x1) = (x0 - pad, x1 + pad);
     }
@@ -295,7 +299,7 @@ fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_axis: YAxi
     axes(&mut o, &f, width, title, xlabel, ylabel);
     for (i, s) in series.iter().enumerate() {
         let c = COLOURS[s.colour.unwrap_or(i) % COLOURS.len()];
-        match glyph(s) {
+        match glyphs[i] {
             Glyph::Marker { hollow } => {
                 for (k, p) in s.points.iter().enumerate().filter(|(_, p)| shown(p)) {
                     let (x, y) = (f.px(p.0), f.py(p.1));
@@ -326,7 +330,7 @@ fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_axis: YAxi
                 );
             }
         }
-        legend_entry(&mut o, i, c, glyph(s), &s.name);
+        legend_entry(&mut o, i, c, glyphs[i], &s.name);
     }
     o.push_str("</svg>\n");
     o
