@@ -86,8 +86,9 @@ enum Command {
         /// this 2-core machine). The results do not depend on it.
         #[arg(long, default_value_t = 1)]
         jobs: usize,
-        /// Run only the cases of these rubbles (names from the manifest, comma-separated);
-        /// the results table and the report still cover every finished case.
+        /// Run only these cases (comma-separated RUBBLE, RUBBLE/VARIANT or RUBBLE/VARIANT/MU,
+        /// names from the manifest, e.g. depth_2p1m/base/0.1); the results table and the
+        /// report still cover every finished case.
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
         #[arg(long)]

@@ -104,15 +104,30 @@ rubbles = ["a"]
 overrides = { punch = { settle_at_lower_friction = false } }
 "#,
     );
-    // In pieces: first only rubble "a" (its cases run, "b" is not even generated), then the rest.
-    let first = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &["a".to_string()]).unwrap();
+    // In pieces: first one case of rubble "a", then the rest of "a" ("b" is not even
+    // generated), then everything.
+    let sweep_only = |only: &str| keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[only.to_string()]);
+    let cases_of = |done: &[keelsim::sweep::Finished]| {
+        done.iter()
+            .map(|f| format!("{}/{}/{}", f.case.rubble, f.case.variant, f.case.friction))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(cases_of(&sweep_only("a/as_saved/0.1").unwrap()), ["a/as_saved/0.1"]);
     assert_eq!(
-        first.iter().map(|f| f.case.rubble.as_str()).collect::<Vec<_>>(),
-        ["a", "a", "a"]
+        cases_of(&sweep_only("a").unwrap()),
+        ["a/base/0.1", "a/base/0.3", "a/as_saved/0.1"]
     );
     assert!(!dir.join("runs/b").exists());
-    let unknown = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &["c".to_string()]);
+    let unknown = sweep_only("c");
     assert!(unknown.is_err_and(|e| e.contains("--only c") && e.contains("a, b")));
+    // An entry that selects nothing lists the rubble's cases, in the syntax it takes.
+    let none = sweep_only("b/as_saved").unwrap_err();
+    assert!(
+        none.contains("selects no case") && none.contains("b/base/0.1, b/base/0.3"),
+        "{none}"
+    );
+    let bad_mu = sweep_only("a/base/low").unwrap_err();
+    assert!(bad_mu.contains("\"low\" is not a friction"), "{bad_mu}");
     let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
     assert_eq!(done.len(), 5);
     // Two different rubbles: the seed override took effect. At μ = 0.1, below the μ = 0.3 the

@@ -411,6 +411,82 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
     Ok((path, text))
 }
 
+/// One `--only` entry: `RUBBLE`, `RUBBLE/VARIANT` or `RUBBLE/VARIANT/MU`. A long ensemble
+/// runs in pieces by rubble; a finer selection lets two processes share one rubble's cases
+/// (each case is one folder, so two sweeps must not pick the same one).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Selection {
+    pub rubble: String,
+    pub variant: Option<String>,
+    pub friction: Option<f64>,
+}
+
+impl Selection {
+    /// Parses `text` against the manifest's cases; an entry that names no case is an error
+    /// that lists what it could name.
+    pub fn parse(text: &str, m: &Manifest, cases: &[Case], manifest: &Path) -> Result<Self, String> {
+        let at = || format!("{}: --only {text}", manifest.display());
+        let mut parts = text.split('/');
+        let rubble = parts.next().unwrap_or_default().to_string();
+        if !m.rubbles.iter().any(|r| r.name == rubble) {
+            let names: Vec<_> = m.rubbles.iter().map(|r| r.name.as_str()).collect();
+            return Err(format!(
+                "{}: no such rubble; the manifest lists {}",
+                at(),
+                names.join(", ")
+            ));
+        }
+        let variant = parts.next().map(str::to_string);
+        let friction = match parts.next() {
+            None => None,
+            Some(mu) => Some(mu.parse::<f64>().map_err(|_| {
+                format!(
+                    "{}: \"{mu}\" is not a friction (write RUBBLE/VARIANT/MU, MU like 0.3)",
+                    at()
+                )
+            })?),
+        };
+        if parts.next().is_some() {
+            return Err(format!(
+                "{}: allowed are RUBBLE, RUBBLE/VARIANT and RUBBLE/VARIANT/MU",
+                at()
+            ));
+        }
+        if m.report == "rubbles" && variant.is_some() {
+            return Err(format!(
+                "{}: a generations-only manifest has no cases: write RUBBLE",
+                at()
+            ));
+        }
+        let s = Selection {
+            rubble,
+            variant,
+            friction,
+        };
+        if m.report != "rubbles" && !cases.iter().any(|c| s.selects(c)) {
+            let of_rubble: Vec<String> = cases
+                .iter()
+                .filter(|c| c.rubble == s.rubble)
+                .map(|c| format!("{}/{}/{}", c.rubble, c.variant, c.friction))
+                .collect();
+            return Err(format!(
+                "{}: selects no case; rubble {}'s cases are {}",
+                at(),
+                s.rubble,
+                of_rubble.join(", ")
+            ));
+        }
+        Ok(s)
+    }
+
+    /// Whether this entry selects case `c`.
+    pub fn selects(&self, c: &Case) -> bool {
+        c.rubble == self.rubble
+            && self.variant.as_ref().is_none_or(|v| *v == c.variant)
+            && self.friction.is_none_or(|mu| mu == c.friction)
+    }
+}
+
 /// Runs (or completes) the ensemble of `manifest_path`; returns every finished case in the
 /// manifest's order. The rubbles the missing cases need are generated first, one after the
 /// other (a generation uses every core); then the punches run `jobs` at a time (a native
@@ -418,9 +494,9 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
 /// with a native one). Each case is deterministic, so the results do not depend on `jobs`.
 /// The results table and the report are rewritten after every finished case. With
 /// `run_missing = false` nothing is run: the table and report of what is finished are written.
-/// A non-empty `only` restricts what is run to the cases of those rubbles (to run a long
-/// ensemble in pieces, one rubble at a time); the table and report still cover every finished
-/// case.
+/// A non-empty `only` restricts what is run to the cases those entries select (`Selection`:
+/// a rubble, one of its variants, or one case; to run a long ensemble in pieces); the table
+/// and report still cover every finished case.
 pub fn run(
     manifest_path: &Path,
     ctl: &Control,
@@ -429,19 +505,17 @@ pub fn run(
     only: &[String],
 ) -> Result<Vec<Finished>, String> {
     let m = Manifest::load(manifest_path)?;
-    if let Some(bad) = only.iter().find(|o| !m.rubbles.iter().any(|r| &r.name == *o)) {
-        let names: Vec<_> = m.rubbles.iter().map(|r| r.name.as_str()).collect();
-        return Err(format!(
-            "{}: --only {bad}: no such rubble; the manifest lists {}",
-            manifest_path.display(),
-            names.join(", ")
-        ));
-    }
     let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let root = base.clone();
     let command = manifest_path.display().to_string();
+    let cases = m.cases(&root);
+    let only = only
+        .iter()
+        .map(|o| Selection::parse(o, &m, &cases, manifest_path))
+        .collect::<Result<Vec<_>, _>>()?;
     if m.report == "rubbles" {
-        let done = rubbles_report::run(&m, &base, ctl, run_missing, only, &command)?;
+        let rubbles: Vec<String> = only.iter().map(|s| s.rubble.clone()).collect();
+        let done = rubbles_report::run(&m, &base, ctl, run_missing, &rubbles, &command)?;
         say(&format!(
             "{}: {} of {} rubbles generated",
             m.name,
@@ -450,7 +524,6 @@ pub fn run(
         ));
         return Ok(Vec::new());
     }
-    let cases = m.cases(&root);
     say(&format!("{}: {} cases", m.name, cases.len()));
     let variants = m.variants();
     let write_all = |finished: &[Finished]| -> Result<(), String> {
@@ -485,7 +558,7 @@ pub fn run(
             }));
         } else {
             slots.push(None);
-            if run_missing && (only.is_empty() || only.contains(&c.rubble)) {
+            if run_missing && (only.is_empty() || only.iter().any(|s| s.selects(c))) {
                 missing.push(i);
             }
         }
