@@ -372,6 +372,40 @@ fn an_interrupted_sweep_says_how_to_go_on_and_resumes() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Two sweeps never run one case folder: a case whose lock names a running process (here
+/// this test's own) is skipped with that process named, the lock of a process that no longer
+/// runs is taken over, and a generation held by another sweep stops this one with a message.
+#[test]
+fn a_case_another_sweep_runs_is_skipped_and_a_stale_lock_taken_over() {
+    use keelsim::sweep::CASE_LOCK;
+    let (dir, manifest) = sweep_folder("lk", &one_rubble_manifest("lk", "none", "", ""));
+    let sweep = || keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]);
+    let me = std::process::id();
+    // No process has a pid above the kernel's pid_max (at most 2^22): a stale lock.
+    let gone = 4_294_967_294_u32;
+    let lock = |folder: &std::path::Path, pid: u32| {
+        std::fs::create_dir_all(folder).unwrap();
+        std::fs::write(folder.join(CASE_LOCK), format!("{pid}\n")).unwrap();
+    };
+    let generate = dir.join("runs/a/generate");
+    let case = dir.join("runs/a/native-base-mu0p30");
+    lock(&generate, me);
+    let e = sweep().unwrap_err();
+    assert!(
+        e.contains("the generation in") && e.contains(&format!("process {me}")),
+        "{e}"
+    );
+    lock(&generate, gone);
+    lock(&case, me);
+    let skipped = sweep().unwrap();
+    assert!(skipped.is_empty() && !case.join("summary.json").exists());
+    assert!(!generate.join(CASE_LOCK).exists(), "the generation's lock is released");
+    lock(&case, gone);
+    assert_eq!(sweep().unwrap().len(), 1);
+    assert!(!case.join(CASE_LOCK).exists(), "the case's lock is released");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A speed–accuracy study on the tiny rubble: the base numerics against a halved Δt and a
 /// fixed far field; the report measures the error against the finer variant and picks by its
 /// rule.

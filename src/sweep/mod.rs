@@ -299,6 +299,57 @@ fn say(msg: &str) {
     eprintln!("keelsim sweep: {msg}");
 }
 
+/// File in a case folder while a sweep runs that case: the process id of that sweep.
+pub const CASE_LOCK: &str = "sweep.lock";
+
+/// A case folder taken by this process (`CaseLock::take`); the lock file goes when it drops
+/// (at the end of the case, however it ended).
+#[derive(Debug)]
+pub struct CaseLock(PathBuf);
+
+impl CaseLock {
+    /// Takes case folder `dir` for this process, or returns `Ok(None)` with the id of the
+    /// live process that holds it. A lock left by a process that no longer runs (killed
+    /// without a chance to remove it) is taken over; where the system cannot tell whether a
+    /// process runs (no `/proc`), a lock is taken as held, and the message names its file.
+    pub fn take(dir: &Path) -> Result<Result<CaseLock, String>, String> {
+        let path = dir.join(CASE_LOCK);
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    writeln!(f, "{}", std::process::id()).map_err(|e| format!("{}: {e}", path.display()))?;
+                    return Ok(Ok(CaseLock(path)));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                    let holder = holder.trim();
+                    let gone = Path::new("/proc/self").exists()
+                        && holder
+                            .parse::<u32>()
+                            .is_ok_and(|pid| !Path::new("/proc").join(pid.to_string()).exists());
+                    if !gone {
+                        return Ok(Err(format!(
+                            "another sweep (process {holder}) is running it; if none is, remove {}",
+                            path.display()
+                        )));
+                    }
+                    std::fs::remove_file(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+                }
+                Err(e) => return Err(format!("{}: {e}", path.display())),
+            }
+        }
+        Err(format!("{}: could not be taken", path.display()))
+    }
+}
+
+impl Drop for CaseLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 /// File in `<case>/settle/` naming the case folder whose re-settled rubble was copied there
 /// (`reuse_settle`); the summary reports it (`Summary::settle_reused_from`).
 pub const SETTLE_REUSED_FROM: &str = "reused_from.txt";
@@ -391,6 +442,17 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
     }
     let dir = root.join("runs").join(&r.name).join("generate");
     let path = dir.join("rubble.json");
+    if checkpoint::exists(&path) {
+        return Ok((path, text));
+    }
+    let _lock = CaseLock::take(&dir)?.map_err(|held| {
+        format!(
+            "{}: the generation in {}: {held}; run this sweep again when it has finished",
+            r.name,
+            dir.display()
+        )
+    })?;
+    // Another sweep may have finished it between the look above and the lock.
     if checkpoint::exists(&path) {
         return Ok((path, text));
     }
@@ -596,6 +658,20 @@ pub fn run(
                 friction: Some(c.friction),
             },
         };
+        let _lock = match CaseLock::take(&c.dir)? {
+            Ok(lock) => lock,
+            Err(held) => {
+                say(&format!("case {}: skipped: {held}", c.dir.display()));
+                return Ok(None);
+            }
+        };
+        // Another sweep may have finished it since this one looked.
+        if c.dir.join("summary.json").exists() {
+            return Ok(Some(Finished {
+                case: c.clone(),
+                summary: read_summary(c)?,
+            }));
+        }
         say(&format!(
             "case {}/{}: {} {} {} μ = {} → {}",
             i + 1,
