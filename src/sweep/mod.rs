@@ -308,8 +308,8 @@ pub const CASE_LOCK: &str = "sweep.lock";
 pub struct CaseLock(PathBuf);
 
 impl CaseLock {
-    /// Takes case folder `dir` for this process, or returns `Ok(None)` with the id of the
-    /// live process that holds it. A lock left by a process that no longer runs (killed
+    /// Takes case folder `dir` for this process, or returns `Ok(Err(message))` naming the
+    /// live process that holds it (`Err` is an I/O failure). A lock left by a process that no longer runs (killed
     /// without a chance to remove it) is taken over; where the system cannot tell whether a
     /// process runs (no `/proc`), a lock is taken as held, and the message names its file.
     pub fn take(dir: &Path) -> Result<Result<CaseLock, String>, String> {
