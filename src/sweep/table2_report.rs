@@ -167,10 +167,18 @@ fn formation_pairs_table(md: &mut String, mu_low: f64, pairs: &[(&Finished, &Fin
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let mut changes = Vec::new();
+    let mut by_mu = Vec::new();
     for (saved, formed) in pairs {
         let (a, b) = (&saved.summary, &formed.summary);
         let tau = relative_change(b.tau_delta0_pa, a.tau_delta0_pa);
+        let f_max = relative_change(b.f_max_n, a.f_max_n);
         changes.extend(tau.filter(|t| t.is_finite()));
+        by_mu.push(PairChange {
+            rubble: &formed.case.rubble,
+            mu: formed.case.friction,
+            tau,
+            f_max,
+        });
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {:.3} → {:.3} |",
@@ -180,7 +188,7 @@ fn formation_pairs_table(md: &mut String, mu_low: f64, pairs: &[(&Finished, &Fin
             a.tau_delta0_pa.map_or("–".into(), kpa),
             b.tau_delta0_pa.map_or("–".into(), kpa),
             percent(tau),
-            percent(relative_change(b.f_max_n, a.f_max_n)),
+            percent(f_max),
             percent(relative_change(Some(b.h_delta0_m), Some(a.h_delta0_m))),
             a.porosity,
             b.porosity,
@@ -201,6 +209,57 @@ fn formation_pairs_table(md: &mut String, mu_low: f64, pairs: &[(&Finished, &Fin
             percent(Some(hi)),
         );
     }
+    change_with_mu_table(md, &by_mu);
+}
+
+/// One row of `formation_pairs_table`: the relative changes of τ_δ0 and F_MAX on `rubble`
+/// punched at `mu` (formed at the smaller μ against as formed).
+#[derive(Debug, Clone, PartialEq)]
+struct PairChange<'a> {
+    rubble: &'a str,
+    mu: f64,
+    tau: Option<f64>,
+    f_max: Option<f64>,
+}
+
+/// How the change of `formation_pairs_table` moves with the punch μ: on each rubble with
+/// pairs at two or more μ, the change at each larger μ less the change at the next smaller
+/// one, in percentage points (of τ_δ0 and of F_MAX).
+fn change_with_mu_table(md: &mut String, changes: &[PairChange]) {
+    let mut rubbles: Vec<&str> = changes.iter().map(|c| c.rubble).collect();
+    rubbles.dedup();
+    let points = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (Some(a), Some(b)) if (b - a).is_finite() => format!("{:+.1}", 100.0 * (b - a)),
+        _ => "–".into(),
+    };
+    let mut rows = Vec::new();
+    for rubble in rubbles {
+        let mut of: Vec<_> = changes.iter().filter(|c| c.rubble == rubble).collect();
+        of.sort_by(|a, b| a.mu.total_cmp(&b.mu));
+        for w in of.windows(2) {
+            rows.push(format!(
+                "| {rubble} | {} → {} | {} | {} |",
+                w[0].mu,
+                w[1].mu,
+                points(w[0].tau, w[1].tau),
+                points(w[0].f_max, w[1].f_max)
+            ));
+        }
+    }
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "On each rubble with pairs at two μ, how the change moves with the punch μ: the change at \
+         the larger μ less that at the smaller, in percentage points.\n"
+    );
+    let _ = writeln!(md, "| rubble | μ | τ_δ0 change (points) | F_MAX change (points) |");
+    let _ = writeln!(md, "|---|---|---|---|");
+    for r in rows {
+        let _ = writeln!(md, "{r}");
+    }
+    let _ = writeln!(md);
 }
 
 /// The table of means: one row per μ over `runs`, beside the reference, and whether the means
@@ -706,6 +765,31 @@ mod tests {
             goal_verdict(&mus, &[(4, 900.0), (4, 1100.0), (4, 1300.0)]),
             "missed at μ 0.1, 0.3, 0.6"
         );
+    }
+
+    #[test]
+    fn the_change_with_mu_is_told_on_rubbles_with_two_mu_only() {
+        let c = |rubble, mu, tau: f64, f_max: f64| PairChange {
+            rubble,
+            mu,
+            tau: Some(tau),
+            f_max: Some(f_max),
+        };
+        let mut md = String::new();
+        // Listed out of μ order on "a"; "b" has one μ and no row.
+        change_with_mu_table(
+            &mut md,
+            &[
+                c("a", 0.6, 0.22, 0.039),
+                c("a", 0.3, 0.248, 0.063),
+                c("b", 0.3, 0.2, 0.03),
+            ],
+        );
+        assert!(md.contains("| a | 0.3 → 0.6 | -2.8 | -2.4 |"), "{md}");
+        assert!(!md.contains("| b |"), "{md}");
+        let mut none = String::new();
+        change_with_mu_table(&mut none, &[c("b", 0.3, 0.2, 0.03)]);
+        assert!(none.is_empty());
     }
 
     #[test]
