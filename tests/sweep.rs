@@ -406,6 +406,30 @@ fn a_case_another_sweep_runs_is_skipped_and_a_stale_lock_taken_over() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Two sweeps at once on different cases of one rubble: each writes the results table from
+/// the run folders, so whichever writes it last lists both cases (it used to list only the
+/// cases finished when it started and its own, dropping the other's).
+#[test]
+fn two_sweeps_at_once_each_write_every_finished_case() {
+    let (dir, manifest) = sweep_folder(
+        "two",
+        "name = \"two\"\nfrictions = [0.3, 0.45, 0.6]\n[[rubbles]]\nname = \"a\"\nscenario = \"tiny.toml\"\n",
+    );
+    let sweep = |only: &str| keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[only.to_string()]);
+    // The rubble and one case first (a generation held by one sweep stops the other).
+    assert_eq!(sweep("a/base/0.3").unwrap().len(), 1);
+    let (x, y) = std::thread::scope(|s| {
+        let x = s.spawn(|| sweep("a/base/0.45"));
+        let y = s.spawn(|| sweep("a/base/0.6"));
+        (x.join().unwrap().unwrap(), y.join().unwrap().unwrap())
+    });
+    // The one that finished second has read the other's summary.
+    assert_eq!(x.len().max(y.len()), 3);
+    let table = std::fs::read_to_string(dir.join("two_results.csv")).unwrap();
+    assert_eq!(table.lines().count(), 1 + 3, "{table}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A speed–accuracy study on the tiny rubble: the base numerics against a halved Δt and a
 /// fixed far field; the report measures the error against the finer variant and picks by its
 /// rule.

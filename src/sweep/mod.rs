@@ -610,21 +610,28 @@ pub fn run(
             .expect("case of a listed rubble")
     };
 
-    let mut slots: Vec<Option<Finished>> = Vec::with_capacity(cases.len());
-    let mut missing = Vec::new();
-    for (i, c) in cases.iter().enumerate() {
-        if c.dir.join("summary.json").exists() {
-            slots.push(Some(Finished {
-                case: c.clone(),
-                summary: read_summary(c)?,
-            }));
-        } else {
-            slots.push(None);
-            if run_missing && (only.is_empty() || only.iter().any(|s| s.selects(c))) {
-                missing.push(i);
-            }
-        }
-    }
+    // What is finished is read from the run folders each time the table is written, not
+    // kept from the start: another sweep may finish cases of the same manifest meanwhile.
+    let finished_on_disk = || -> Result<Vec<Finished>, String> {
+        cases
+            .iter()
+            .filter(|c| c.dir.join("summary.json").exists())
+            .map(|c| {
+                Ok(Finished {
+                    case: c.clone(),
+                    summary: read_summary(c)?,
+                })
+            })
+            .collect()
+    };
+    let missing: Vec<usize> = (0..cases.len())
+        .filter(|&i| {
+            let c = &cases[i];
+            run_missing
+                && !c.dir.join("summary.json").exists()
+                && (only.is_empty() || only.iter().any(|s| s.selects(c)))
+        })
+        .collect();
     // 1. The rubbles, one after the other.
     let mut rubbles: std::collections::BTreeMap<String, (PathBuf, String)> = Default::default();
     for &i in &missing {
@@ -634,7 +641,7 @@ pub fn run(
         }
     }
     // 2. The punches, `jobs` at a time.
-    let run_case = |i: usize| -> Result<Option<Finished>, String> {
+    let run_case = |i: usize| -> Result<(), String> {
         let c = &cases[i];
         let r = rubble_entry(c);
         let (rubble, text) = &rubbles[&r.name];
@@ -662,15 +669,12 @@ pub fn run(
             Ok(lock) => lock,
             Err(held) => {
                 say(&format!("case {}: skipped: {held}", c.dir.display()));
-                return Ok(None);
+                return Ok(());
             }
         };
         // Another sweep may have finished it since this one looked.
         if c.dir.join("summary.json").exists() {
-            return Ok(Some(Finished {
-                case: c.clone(),
-                summary: read_summary(c)?,
-            }));
+            return Ok(());
         }
         say(&format!(
             "case {}/{}: {} {} {} μ = {} → {}",
@@ -712,19 +716,14 @@ pub fn run(
                     "case {} failed, going on with the others: {e}",
                     c.dir.display()
                 ));
-                Ok(None)
+                Ok(())
             }
-            Ok(_) => {
-                crate::report::analyse(&c.dir).map_err(|e| format!("{}: {e}", c.dir.display()))?;
-                Ok(Some(Finished {
-                    case: c.clone(),
-                    summary: read_summary(c)?,
-                }))
-            }
+            Ok(_) => crate::report::analyse(&c.dir)
+                .map(|_| ())
+                .map_err(|e| format!("{}: {e}", c.dir.display())),
         }
     };
-    let collect = |slots: &[Option<Finished>]| slots.iter().flatten().cloned().collect::<Vec<_>>();
-    let slots = std::sync::Mutex::new(slots);
+    let writing = std::sync::Mutex::new(());
     let next = std::sync::atomic::AtomicUsize::new(0);
     let failure: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
     std::thread::scope(|scope| {
@@ -735,10 +734,9 @@ pub fn run(
                     break;
                 }
                 let i = missing[k];
-                let result = run_case(i).and_then(|f| {
-                    let mut s = slots.lock().unwrap();
-                    s[i] = f;
-                    write_all(&collect(&s))
+                let result = run_case(i).and_then(|()| {
+                    let _one_writer = writing.lock().unwrap();
+                    write_all(&finished_on_disk()?)
                 });
                 if let Err(e) = result {
                     failure.lock().unwrap().get_or_insert(e);
@@ -752,7 +750,7 @@ pub fn run(
     if let Some(e) = failure.into_inner().unwrap() {
         return Err(e);
     }
-    let finished = collect(&slots.into_inner().unwrap());
+    let finished = finished_on_disk()?;
     write_all(&finished)?;
     Ok(finished)
 }
