@@ -179,20 +179,17 @@ impl SavedState {
         } else {
             (path, gz.as_path())
         };
-        let mut tmp = target.as_os_str().to_owned();
-        tmp.push(".partial");
-        let tmp = PathBuf::from(tmp);
-        let written = if compress {
-            std::fs::File::create(&tmp).and_then(|f| {
-                let mut enc = flate2::write::GzEncoder::new(f, flate2::Compression::default());
-                enc.write_all(text.as_bytes())?;
-                enc.finish()?.sync_all()
-            })
-        } else {
-            std::fs::write(&tmp, text)
-        };
-        written.map_err(|e| format!("{}: {e}", tmp.display()))?;
-        std::fs::rename(&tmp, target).map_err(|e| format!("{}: {e}", target.display()))?;
+        write_whole(target, |tmp| {
+            if compress {
+                std::fs::File::create(tmp).and_then(|f| {
+                    let mut enc = flate2::write::GzEncoder::new(f, flate2::Compression::default());
+                    enc.write_all(text.as_bytes())?;
+                    enc.finish()?.sync_all()
+                })
+            } else {
+                std::fs::write(tmp, &text)
+            }
+        })?;
         // Removed only once the new state is in place: an interruption between the two
         // leaves the previous state beside it, which `load` reads (plain first), still a
         // complete state.
@@ -254,4 +251,14 @@ pub fn exists(path: &Path) -> bool {
 pub fn remove(path: &Path) {
     let _ = std::fs::remove_file(path);
     let _ = std::fs::remove_file(compressed(path));
+}
+
+/// Writes `target` whole or not at all: `write` fills `TARGET.partial`, which is then renamed
+/// onto `target`, so no reader (a resume, a sweep in another process) finds half a file.
+pub fn write_whole(target: &Path, write: impl FnOnce(&Path) -> std::io::Result<()>) -> Result<(), String> {
+    let mut tmp = target.as_os_str().to_owned();
+    tmp.push(".partial");
+    let tmp = PathBuf::from(tmp);
+    write(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, target).map_err(|e| format!("{}: {e}", target.display()))
 }

@@ -510,10 +510,8 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         cone_buoyancy_n: cones,
         at_delta,
     };
-    // Written whole and then renamed: a sweep in another process reads every summary.json it
-    // finds, and must never find half of one.
-    let part = dir.join("summary.json.part");
-    std::fs::write(&part, serde_json::to_string_pretty(&summary).map_err(err)?).map_err(err)?;
-    std::fs::rename(&part, dir.join("summary.json")).map_err(err)?;
+    // Written whole: a sweep in another process reads every summary.json it finds.
+    let text = serde_json::to_string_pretty(&summary).map_err(err)?;
+    crate::checkpoint::write_whole(&dir.join("summary.json"), |part| std::fs::write(part, &text))?;
     Ok(summary)
 }

@@ -226,8 +226,14 @@ struct PairChange<'a> {
 /// pairs at two or more μ, the change at each larger μ less the change at the next smaller
 /// one, in percentage points (of τ_δ0 and of F_MAX).
 fn change_with_mu_table(md: &mut String, changes: &[PairChange]) {
-    let mut rubbles: Vec<&str> = changes.iter().map(|c| c.rubble).collect();
-    rubbles.dedup();
+    // Each rubble once, in the order it first appears (`dedup` would keep a rubble twice if
+    // its pairs were not listed together).
+    let mut rubbles: Vec<&str> = Vec::new();
+    for c in changes {
+        if !rubbles.contains(&c.rubble) {
+            rubbles.push(c.rubble);
+        }
+    }
     let points = |a: Option<f64>, b: Option<f64>| match (a, b) {
         (Some(a), Some(b)) if (b - a).is_finite() => format!("{:+.1}", 100.0 * (b - a)),
         _ => "–".into(),
