@@ -14,7 +14,8 @@
 
 use crate::broad_phase::NeighbourList;
 use crate::contact::{
-    block_boundary, block_pair, BodyView, BoundaryWrench, ContactLaw, FaceSet, PairScratch, PairWrench,
+    block_boundary, block_pair, block_pair_cached, BodyView, BoundaryWrench, ContactLaw, FaceSet, PairCache,
+    PairScratch, PairWrench,
 };
 use crate::dynamics::stability::{critical_time_step, CriticalStep};
 use crate::dynamics::{integrator, Bodies, Numerics, Physics};
@@ -62,6 +63,10 @@ impl Parallelism {
         min_blocks: usize::MAX,
     };
 }
+
+/// The default [`World::contact_skin`] (m): 2 mm, a few hundred steps of relative motion in a
+/// settled rubble at Δt = 2e-4 s, while the faces it adds to each search stay few.
+pub const DEFAULT_CONTACT_SKIN: f64 = 2e-3;
 
 /// Initial state of one block.
 #[derive(Clone, Debug)]
@@ -156,11 +161,21 @@ pub struct World {
     pub drag: Option<WaterDrag>,
     /// When contact evaluations go through the thread pool (not part of the physics).
     pub parallelism: Parallelism,
+    /// The skin (m) of each block pair's contact cache: a pair is searched in full only when
+    /// its blocks have moved relative to each other by this much since its last search, and
+    /// otherwise only the faces found near contact are clipped. Not part of the physics: the
+    /// forces are bitwise the same for any skin and with `None` (every pair searched in full
+    /// at every step).
+    pub contact_skin: Option<f64>,
     /// Blocks held fixed (see `fix_blocks`); empty: every block moves.
     fixed: Vec<bool>,
     buoyancy: Vec<Vector3<f64>>,
     face_area: Vec<f64>,
     neighbours: NeighbourList,
+    /// One contact cache per neighbour-list pair, in the list's order.
+    pair_caches: Vec<PairCache>,
+    /// The pairs `pair_caches` were last aligned to.
+    cached_pairs: Vec<(u32, u32)>,
     vertex_offset: Vec<usize>,
     world_vertices: Vec<Point3<f64>>,
     aabbs: Vec<(Point3<f64>, Point3<f64>)>,
@@ -269,10 +284,13 @@ impl World {
             faces: FaceSet::Boundary,
             drag: None,
             parallelism: Parallelism::default(),
+            contact_skin: Some(DEFAULT_CONTACT_SKIN),
             fixed: Vec::new(),
             face_area: bodies_face_area,
             buoyancy: buoy,
             neighbours: NeighbourList::new(numerics.neighbour_margin),
+            pair_caches: Vec::new(),
+            cached_pairs: Vec::new(),
             vertex_offset,
             world_vertices: vec![Point3::origin(); off],
             aabbs: vec![(Point3::origin(), Point3::origin()); n],
@@ -427,26 +445,35 @@ impl World {
         let faces = self.faces;
         let mut results = std::mem::take(&mut self.pair_results);
         let mut scratch = std::mem::take(&mut self.serial_scratch);
+        let mut caches = std::mem::take(&mut self.pair_caches);
+        align_caches(&mut caches, &mut self.cached_pairs, self.neighbours.pairs());
+        let skin = self.contact_skin.filter(|_| faces == FaceSet::Boundary);
         {
             let this = &*self;
-            let pair = |scratch: &mut PairScratch, &(i, j): &(u32, u32)| {
+            let pair = |scratch: &mut PairScratch, (&(i, j), cache): (&(u32, u32), &mut PairCache)| {
                 let (i, j) = (i as usize, j as usize);
                 if this.is_fixed(i) && this.is_fixed(j) {
                     return PairWrench::default();
                 }
-                block_pair(&law, &this.view(i), &this.view(j), faces, scratch)
+                let (a, b) = (this.view(i), this.view(j));
+                match skin {
+                    Some(skin) => block_pair_cached(&law, &a, &b, cache, skin, scratch),
+                    None => block_pair(&law, &a, &b, faces, scratch),
+                }
             };
             let pairs = this.neighbours.pairs();
             if pairs.len() < this.parallelism.min_pairs {
                 results.clear();
-                results.extend(pairs.iter().map(|p| pair(&mut scratch, p)));
+                results.extend(pairs.iter().zip(caches.iter_mut()).map(|p| pair(&mut scratch, p)));
             } else {
                 pairs
                     .par_iter()
+                    .zip(caches.par_iter_mut())
                     .map_init(PairScratch::default, pair)
                     .collect_into_vec(&mut results);
             }
         }
+        self.pair_caches = caches;
         self.pair_results = results;
         self.serial_scratch = scratch;
         let t1 = Instant::now();
@@ -541,6 +568,12 @@ impl World {
             self.total_torque[j] = Vector3::zeros();
         }
         self.stats = stats;
+    }
+
+    /// Full searches of block pairs done by the contact caches still held (one per pair and
+    /// skin of relative motion).
+    pub fn pair_searches(&self) -> u64 {
+        self.pair_caches.iter().map(|c| c.searches as u64).sum()
     }
 
     /// Stage 7: stop on a non-finite state or a block faster than `max_speed`.
@@ -686,4 +719,23 @@ impl World {
     pub fn boundary_index(&self, name: &str) -> Option<usize> {
         self.boundaries.iter().position(|b| b.name == name)
     }
+}
+
+/// Keeps one contact cache per neighbour-list pair: after a rebuild of the list, a pair still
+/// listed keeps its cache and a new pair starts with an empty one (both lists are sorted).
+fn align_caches(caches: &mut Vec<PairCache>, cached_pairs: &mut Vec<(u32, u32)>, pairs: &[(u32, u32)]) {
+    if cached_pairs.as_slice() == pairs {
+        return;
+    }
+    let mut old = std::mem::take(caches).into_iter().zip(cached_pairs.iter()).peekable();
+    for p in pairs {
+        while old.next_if(|(_, q)| *q < p).is_some() {}
+        caches.push(match old.next_if(|(_, q)| *q == p) {
+            Some((c, _)) => c,
+            None => PairCache::default(),
+        });
+    }
+    drop(old);
+    cached_pairs.clear();
+    cached_pairs.extend_from_slice(pairs);
 }

@@ -238,3 +238,32 @@ fn a_state_over_the_size_limit_is_written_compressed_and_replaces_the_other_form
     assert!(text(&SavedState::load(&path).unwrap()) == text(&first));
     checkpoint::remove(&path);
 }
+
+#[test]
+fn the_contact_cache_leaves_every_step_bitwise_unchanged() {
+    // The dense scene stepped with every pair searched in full at every step, with the
+    // default skin, and with a skin so small that pairs are searched nearly every step.
+    let run = |skin: Option<f64>| {
+        let sc = Scenario::parse(DENSE, "dense").unwrap();
+        let (mut w, _) = sc.build("dense").unwrap();
+        w.contact_skin = skin;
+        for _ in 0..600 {
+            w.step().unwrap();
+        }
+        (w.bodies.clone(), w.boundary_force.clone(), w.pair_searches())
+    };
+    let (full, full_boundaries, _) = run(None);
+    for skin in [Some(keelsim::world::DEFAULT_CONTACT_SKIN), Some(1e-6)] {
+        let (cached, boundaries, searches) = run(skin);
+        assert!(searches > 0, "skin {skin:?}: the cache was never searched");
+        assert_eq!(boundaries, full_boundaries, "skin {skin:?}: boundary forces");
+        for j in 0..full.len() {
+            assert_eq!(full.position[j], cached.position[j], "skin {skin:?}: block {j} position");
+            assert_eq!(full.velocity[j], cached.velocity[j], "skin {skin:?}: block {j} velocity");
+            assert_eq!(
+                full.angular_momentum[j], cached.angular_momentum[j],
+                "skin {skin:?}: block {j} angular momentum"
+            );
+        }
+    }
+}

@@ -21,4 +21,4 @@ pub mod potential;
 
 pub use boundary::{block_boundary, BoundaryWrench};
 pub use law::{damping_and_friction, ContactLaw};
-pub use pair::{block_pair, BodyView, FaceSet, PairScratch, PairWrench};
+pub use pair::{block_pair, block_pair_cached, BodyView, FaceCandidate, FaceSet, PairCache, PairScratch, PairWrench};

@@ -63,6 +63,7 @@ pub struct PairScratch {
     touched: Vec<u32>,
     polygons: TetraScratch,
     faces_buf: [PositionPolygon; 2],
+    every: [Vec<FaceCandidate>; 2],
 }
 
 impl Default for PairScratch {
@@ -75,6 +76,7 @@ impl Default for PairScratch {
             touched: Vec::new(),
             polygons: TetraScratch::default(),
             faces_buf: [PositionPolygon::empty(); 2],
+            every: [Vec::new(), Vec::new()],
         }
     }
 }
@@ -95,43 +97,134 @@ fn bounds(pts: impl Iterator<Item = Point3<f64>>) -> (Point3<f64>, Point3<f64>) 
     (lo, hi)
 }
 
-/// Calls `f(element, triangle, outward normal)` for every face of `shape` that enters the
-/// integral, with vertices taken from `verts` (the shape's vertices in some frame) and
-/// normals rotated by `rot` into that frame.
-fn for_each_face(
+/// The number of faces of `shape` that enter the integral.
+fn face_count(shape: &BlockShape, faces: FaceSet) -> usize {
+    match faces {
+        FaceSet::Boundary => shape.boundary.len(),
+        FaceSet::All => 4 * shape.tets.len(),
+    }
+}
+
+/// Face `f` of `shape` in the integral: its element, its triangle with vertices taken from
+/// `verts` (the shape's vertices in some frame) and its outward normal rotated by `rot` into
+/// that frame.
+#[inline]
+fn face(
     shape: &BlockShape,
     faces: FaceSet,
+    f: usize,
     verts: &[Point3<f64>],
     rot: &Matrix3<f64>,
-    mut f: impl FnMut(usize, &[Point3<f64>; 3], &Vector3<f64>),
-) {
+) -> (usize, [Point3<f64>; 3], Vector3<f64>) {
     match faces {
         FaceSet::Boundary => {
-            for b in &shape.boundary {
-                let tri = b.vertices.map(|i| verts[i as usize]);
-                f(b.tet as usize, &tri, &(rot * b.normal));
-            }
+            let b = &shape.boundary[f];
+            (b.tet as usize, b.vertices.map(|i| verts[i as usize]), rot * b.normal)
         }
         FaceSet::All => {
-            for (e, idx) in shape.tet_vertices.iter().enumerate() {
-                for fv in FACE_VERTICES {
-                    let tri = fv.map(|k| verts[idx[k] as usize]);
-                    let n = (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).normalize();
-                    f(e, &tri, &n);
-                }
-            }
+            let (e, k) = (f / 4, f % 4);
+            let idx = &shape.tet_vertices[e];
+            let tri = FACE_VERTICES[k].map(|m| verts[idx[m] as usize]);
+            let n = (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).normalize();
+            (e, tri, n)
         }
     }
 }
 
-/// Clips every contactor face whose box meets the target block's box against every target
-/// element whose box it meets, and adds the integrals to the element pair's slot
-/// `slot(contactor element, target element)`.
+/// A contactor face the kernel clips, with the target's face planes that may cut it and the
+/// target elements that may hold part of it: bit i of `planes` (`elements`) set means plane
+/// (element) i is visited; indices from 64 on are always visited.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FaceCandidate {
+    pub face: u32,
+    pub planes: u64,
+    pub elements: u64,
+}
+
+impl FaceCandidate {
+    /// A face with every plane and element visited (the full search).
+    pub fn every(face: usize) -> Self {
+        FaceCandidate {
+            face: face as u32,
+            planes: u64::MAX,
+            elements: u64::MAX,
+        }
+    }
+}
+
+#[inline]
+fn visits(mask: u64, i: usize) -> bool {
+    i >= 64 || (mask >> i) & 1 != 0
+}
+
+/// Which of the target's planes and elements a contactor triangle `tri` (target frame) may
+/// reach when each of its points moves by less than `skin` (m); `None` when it can reach
+/// none. A point of the triangle that is inside the target after the move was, before it,
+/// in Q = the triangle cut by the target's face planes each pushed out by the skin; so the
+/// part clipped after the move lies within the skin of Q. Every test bounds a linear function
+/// over a convex polygon by its vertices: the distance d = o − n·x to a face plane (|n| = 1,
+/// so a move of ε changes d by at most ε) and the barycentric λ_m of an element
+/// (|∇λ_m| = 1/h_m). A face with Q empty reaches nothing; a plane the triangle clears by more
+/// than the skin on its inner side cuts nothing (the kernel tests planes on the triangle); an
+/// element with λ_m < −skin/h_m at every vertex of Q for some m holds nothing.
+fn face_candidate(
+    tri: &[Point3<f64>; 3],
+    target: &BlockShape,
+    skin: f64,
+    buf: &mut [PositionPolygon; 2],
+) -> Option<(u64, u64)> {
+    let (lo, hi) = bounds(tri.iter().cloned());
+    for k in 0..3 {
+        if lo[k] > target.aabb_max[k] + skin || hi[k] < target.aabb_min[k] - skin {
+            return None;
+        }
+    }
+    let (buf_a, buf_b) = buf.split_at_mut(1);
+    let (mut q, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
+    q.set_triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
+    let mut planes = 0u64;
+    for (p, (pn, po)) in target.face_planes.iter().enumerate() {
+        let d = tri.map(|x| po - pn.dot(&x.coords));
+        if d.iter().all(|&v| v < -skin) {
+            return None;
+        }
+        if p < 64 && d.iter().any(|&v| v <= skin) {
+            planes |= 1 << p;
+        }
+        if d.iter().any(|&v| v < -skin) {
+            q.clip_into(tmp, |v| po + skin - (pn.x * v[0] + pn.y * v[1] + pn.z * v[2]));
+            std::mem::swap(&mut q, &mut tmp);
+            if q.is_empty() {
+                return None;
+            }
+        }
+    }
+    let q = &q.verts[..q.len];
+    let mut elements = 0u64;
+    for (e, tet) in target.tets.iter().enumerate().take(64) {
+        let clear = (0..4).any(|m| {
+            let r = &tet.lambda_rows[m];
+            q.iter().all(|v| r[0] * v[0] + r[1] * v[1] + r[2] * v[2] + r[3] < -skin / tet.heights[m])
+        });
+        if !clear {
+            elements |= 1 << e;
+        }
+    }
+    if elements == 0 && target.tets.len() <= 64 {
+        return None;
+    }
+    Some((planes, elements))
+}
+
+/// Clips every candidate contactor face whose box meets the target block's box against the
+/// target's face planes and against every candidate target element whose box it meets, and
+/// adds the integrals to the element pair's slot `slot(contactor element, target element)`.
 #[allow(clippy::too_many_arguments)]
 fn role_integrals(
     contactor: &BlockShape,
     target: &BlockShape,
     faces: FaceSet,
+    candidates: &[FaceCandidate],
     verts: &[Point3<f64>],
     rot: &Matrix3<f64>,
     sums: &mut [RoleSum],
@@ -142,35 +235,39 @@ fn role_integrals(
     faces_buf: &mut [PositionPolygon; 2],
 ) -> u32 {
     let mut tested = 0;
-    for_each_face(contactor, faces, verts, rot, |e, tri, n| {
+    'faces: for c in candidates {
+        let (e, tri, n) = face(contactor, faces, c.face as usize, verts, rot);
         let (lo, hi) = bounds(tri.iter().cloned());
         if !overlaps(&lo, &hi, &target.aabb_min, &target.aabb_max) {
-            return;
+            continue;
         }
         // The part of the face inside the target block (its face planes), then its box.
         let (buf_a, buf_b) = faces_buf.split_at_mut(1);
         let (mut poly, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
         poly.set_triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
-        for (pn, po) in &target.face_planes {
+        for (p, (pn, po)) in target.face_planes.iter().enumerate() {
+            if !visits(c.planes, p) {
+                continue;
+            }
             let d = tri.map(|x| po - pn.dot(&x.coords));
             if d.iter().all(|&v| v <= 0.0) {
-                return;
+                continue 'faces;
             }
             if d.iter().any(|&v| v < 0.0) {
                 poly.clip_into(tmp, |v| po - (pn.x * v[0] + pn.y * v[1] + pn.z * v[2]));
                 std::mem::swap(&mut poly, &mut tmp);
                 if poly.is_empty() {
-                    return;
+                    continue 'faces;
                 }
             }
         }
         let (lo, hi) = bounds(poly.verts[..poly.len].iter().map(|v| Point3::new(v[0], v[1], v[2])));
         for (et, tet) in target.tets.iter().enumerate() {
-            if !overlaps(&lo, &hi, &tet.aabb_min, &tet.aabb_max) {
+            if !visits(c.elements, et) || !overlaps(&lo, &hi, &tet.aabb_min, &tet.aabb_max) {
                 continue;
             }
             tested += 1;
-            let ig = polygon_in_tetra(poly, n, tet, polygons);
+            let ig = polygon_in_tetra(poly, &n, tet, polygons);
             if ig.area == 0.0 {
                 continue;
             }
@@ -178,10 +275,46 @@ fn role_integrals(
             if sums[sl].is_empty() && other[sl].is_empty() {
                 touched.push(sl as u32);
             }
-            sums[sl].add_triangle(&ig, n);
+            sums[sl].add_triangle(&ig, &n);
         }
-    });
+    }
     tested
+}
+
+/// What a full search of a block pair found: the faces of each role that may touch while the
+/// pose of each block relative to the other stays within `skin` of the pose searched at.
+/// Evaluating the pair from it gives bitwise the same wrench as the full search, because the
+/// faces, planes and elements it leaves out are those that provably add nothing, and the rest
+/// are visited in the same order with the same arithmetic.
+#[derive(Clone, Debug, Default)]
+pub struct PairCache {
+    /// Relative pose at the search: A-local → B-local rotation and translation, and the
+    /// translation of B-local → A-local; `None` before the first search.
+    pose: Option<(Matrix3<f64>, Vector3<f64>, Vector3<f64>)>,
+    skin: f64,
+    /// Role 1 (A's faces in B) and role 2 (B's faces in A).
+    roles: [Vec<FaceCandidate>; 2],
+    /// Searches done so far (each one a full search of the pair).
+    pub searches: u32,
+}
+
+impl PairCache {
+    /// Whether every vertex of A seen from B, and of B seen from A, is within the skin of
+    /// where it was at the search: |ΔR p + Δt| ≤ ‖ΔR‖_F |p| + |Δt|, with |p| at most the
+    /// bounding radius. 1e-9 m of the skin is kept back for rounding.
+    fn holds(&self, rab: &Matrix3<f64>, tab: &Vector3<f64>, tba: &Vector3<f64>, ra: f64, rb: f64) -> bool {
+        let Some((r0, ta0, tb0)) = &self.pose else {
+            return false;
+        };
+        let spin = (rab - r0).norm();
+        let room = self.skin - 1e-9;
+        spin * ra + (tab - ta0).norm() < room && spin * rb + (tba - tb0).norm() < room
+    }
+
+    /// The candidate faces of role 1 (A's faces in B) and role 2 (B's faces in A).
+    pub fn candidates(&self) -> (&[FaceCandidate], &[FaceCandidate]) {
+        (&self.roles[0], &self.roles[1])
+    }
 }
 
 /// The contact force and torques between blocks A and B (SPEC §2.3–2.4).
@@ -191,6 +324,8 @@ fn role_integrals(
 ///   role 2 (B's faces in α, in A's frame):  f_A += +s Σ ∫_{∂β∩α} φ_α n_β dΓ
 /// each polygon's force acting at its φ-weighted centroid. Damping and friction are then
 /// applied at the pair's φ-weighted centroid x_c with Γ_o the clipped area of both roles.
+/// Every face of both blocks is searched; [`block_pair_cached`] gives the same wrench while
+/// visiting only the faces a search found near contact.
 pub fn block_pair(
     law: &ContactLaw,
     a: &BodyView,
@@ -198,26 +333,136 @@ pub fn block_pair(
     faces: FaceSet,
     scratch: &mut PairScratch,
 ) -> PairWrench {
-    let (sa, sb) = (a.shape, b.shape);
-    // Frames: x_world = R x_local + c.
-    let rab = b.rotation.transpose() * a.rotation; // A-local → B-local
-    let tab = b.rotation.transpose() * (a.position - b.position);
-    let rba = rab.transpose();
-    let tba = a.rotation.transpose() * (b.position - a.position);
-    scratch.a_in_b.clear();
-    scratch
-        .a_in_b
-        .extend(sa.vertices.iter().map(|p| Point3::from(rab * p.coords + tab)));
-    scratch.b_in_a.clear();
-    scratch
-        .b_in_a
-        .extend(sb.vertices.iter().map(|p| Point3::from(rba * p.coords + tba)));
-    let (a_lo, a_hi) = bounds(scratch.a_in_b.iter().cloned()); // A's box in B's frame
-    let (b_lo, b_hi) = bounds(scratch.b_in_a.iter().cloned()); // B's box in A's frame
-    if !overlaps(&a_lo, &a_hi, &sb.aabb_min, &sb.aabb_max) || !overlaps(&b_lo, &b_hi, &sa.aabb_min, &sa.aabb_max) {
+    let frames = Frames::new(a, b);
+    frames.place_vertices(a.shape, b.shape, scratch);
+    if !frames.boxes_meet(a.shape, b.shape, scratch, 0.0) {
         return PairWrench::default();
     }
+    let mut every = std::mem::take(&mut scratch.every);
+    for (role, shape) in every.iter_mut().zip([a.shape, b.shape]) {
+        role.clear();
+        role.extend((0..face_count(shape, faces)).map(FaceCandidate::every));
+    }
+    let out = evaluate(law, a, b, &frames, faces, (&every[0], &every[1]), scratch);
+    scratch.every = every;
+    out
+}
 
+/// As [`block_pair`] (boundary faces), searching the pair only when the blocks have moved
+/// relative to each other by the skin (m) since `cache` was filled, and otherwise visiting
+/// only the faces, planes and elements the last search found within the skin. The wrench is
+/// bitwise the one of [`block_pair`] whatever the cache holds (`tests/contact_kernel.rs`).
+pub fn block_pair_cached(
+    law: &ContactLaw,
+    a: &BodyView,
+    b: &BodyView,
+    cache: &mut PairCache,
+    skin: f64,
+    scratch: &mut PairScratch,
+) -> PairWrench {
+    let frames = Frames::new(a, b);
+    let (ra, rb) = (a.shape.bounding_radius, b.shape.bounding_radius);
+    if !(cache.skin == skin && cache.holds(&frames.rab, &frames.tab, &frames.tba, ra, rb)) {
+        frames.place_vertices(a.shape, b.shape, scratch);
+        search(a.shape, b.shape, &frames, cache, skin, scratch);
+    } else if cache.roles.iter().all(|r| r.is_empty()) {
+        return PairWrench::default();
+    } else {
+        frames.place_vertices(a.shape, b.shape, scratch);
+    }
+    if !frames.boxes_meet(a.shape, b.shape, scratch, 0.0) {
+        return PairWrench::default();
+    }
+    evaluate(law, a, b, &frames, FaceSet::Boundary, cache.candidates(), scratch)
+}
+
+/// Fills `cache` with the faces of both roles that may touch within the skin of the current
+/// relative pose (the vertices already placed in `scratch`).
+fn search(
+    sa: &BlockShape,
+    sb: &BlockShape,
+    frames: &Frames,
+    cache: &mut PairCache,
+    skin: f64,
+    scratch: &mut PairScratch,
+) {
+    cache.pose = Some((frames.rab, frames.tab, frames.tba));
+    cache.skin = skin;
+    cache.searches += 1;
+    for r in cache.roles.iter_mut() {
+        r.clear();
+    }
+    if !frames.boxes_meet(sa, sb, scratch, skin) {
+        return;
+    }
+    let roles = [(sa, sb, &scratch.a_in_b), (sb, sa, &scratch.b_in_a)];
+    for (out, (contactor, target, verts)) in cache.roles.iter_mut().zip(roles) {
+        for (f, bt) in contactor.boundary.iter().enumerate() {
+            let tri = bt.vertices.map(|i| verts[i as usize]);
+            if let Some((planes, elements)) = face_candidate(&tri, target, skin, &mut scratch.faces_buf) {
+                out.push(FaceCandidate {
+                    face: f as u32,
+                    planes,
+                    elements,
+                });
+            }
+        }
+    }
+}
+
+/// The relative frames of a block pair: x_B = rab x_A + tab and x_A = rba x_B + tba.
+struct Frames {
+    rab: Matrix3<f64>,
+    tab: Vector3<f64>,
+    rba: Matrix3<f64>,
+    tba: Vector3<f64>,
+}
+
+impl Frames {
+    fn new(a: &BodyView, b: &BodyView) -> Self {
+        // Frames: x_world = R x_local + c.
+        let rab = b.rotation.transpose() * a.rotation; // A-local → B-local
+        let tab = b.rotation.transpose() * (a.position - b.position);
+        let rba = rab.transpose();
+        let tba = a.rotation.transpose() * (b.position - a.position);
+        Frames { rab, tab, rba, tba }
+    }
+
+    /// Each block's vertices in the other's frame, into `scratch`.
+    fn place_vertices(&self, sa: &BlockShape, sb: &BlockShape, scratch: &mut PairScratch) {
+        scratch.a_in_b.clear();
+        scratch
+            .a_in_b
+            .extend(sa.vertices.iter().map(|p| Point3::from(self.rab * p.coords + self.tab)));
+        scratch.b_in_a.clear();
+        scratch
+            .b_in_a
+            .extend(sb.vertices.iter().map(|p| Point3::from(self.rba * p.coords + self.tba)));
+    }
+
+    /// Whether A's box in B's frame meets B's box and B's box in A's frame meets A's, each
+    /// box grown by `grow` (m).
+    fn boxes_meet(&self, sa: &BlockShape, sb: &BlockShape, scratch: &PairScratch, grow: f64) -> bool {
+        let g = Vector3::repeat(grow);
+        let (a_lo, a_hi) = bounds(scratch.a_in_b.iter().cloned()); // A's box in B's frame
+        let (b_lo, b_hi) = bounds(scratch.b_in_a.iter().cloned()); // B's box in A's frame
+        overlaps(&(a_lo - g), &(a_hi + g), &sb.aabb_min, &sb.aabb_max)
+            && overlaps(&(b_lo - g), &(b_hi + g), &sa.aabb_min, &sa.aabb_max)
+    }
+}
+
+/// Both roles' integrals over the given candidate faces, then the contact law per element
+/// pair (the vertices already placed in `scratch`).
+fn evaluate(
+    law: &ContactLaw,
+    a: &BodyView,
+    b: &BodyView,
+    frames: &Frames,
+    faces: FaceSet,
+    (cand_a, cand_b): (&[FaceCandidate], &[FaceCandidate]),
+    scratch: &mut PairScratch,
+) -> PairWrench {
+    let (sa, sb) = (a.shape, b.shape);
     let d_ab = a.position - b.position;
     let (na, nb) = (sa.tets.len(), sb.tets.len());
     let PairScratch {
@@ -228,6 +473,7 @@ pub fn block_pair(
         touched,
         polygons,
         faces_buf,
+        ..
     } = scratch;
     if role1.len() < na * nb {
         role1.resize(na * nb, RoleSum::default());
@@ -240,8 +486,9 @@ pub fn block_pair(
         sa,
         sb,
         faces,
+        cand_a,
         a_in_b,
-        &rab,
+        &frames.rab,
         role1,
         touched,
         |ea, eb| ea * nb + eb,
@@ -253,8 +500,9 @@ pub fn block_pair(
         sb,
         sa,
         faces,
+        cand_b,
         b_in_a,
-        &rba,
+        &frames.rba,
         role2,
         touched,
         |eb, ea| ea * nb + eb,
