@@ -37,8 +37,10 @@ use std::time::{Duration, Instant};
 pub struct Parallelism {
     /// Fewest candidate block pairs evaluated in parallel.
     pub min_pairs: usize,
-    /// Fewest blocks whose boundary contacts are evaluated in parallel (about 1 µs of work per
-    /// block in the packed-rubble bench).
+    /// Fewest blocks whose boundary contacts are evaluated in parallel: 1 µs of work per
+    /// block in the packed-rubble bench, more under the indenter, so that the 206 blocks of
+    /// the reduced punch spend a tenth of a step there, which on one thread held the step to
+    /// 1.55 of 2 cores.
     pub min_blocks: usize,
 }
 
@@ -46,7 +48,7 @@ impl Default for Parallelism {
     fn default() -> Self {
         Self {
             min_pairs: 256,
-            min_blocks: 512,
+            min_blocks: 128,
         }
     }
 }
@@ -67,6 +69,10 @@ impl Parallelism {
 /// The default [`World::contact_skin`] (m): 2 mm, a few hundred steps of relative motion in a
 /// settled rubble at Δt = 2e-4 s, while the faces it adds to each search stay few.
 pub const DEFAULT_CONTACT_SKIN: f64 = 2e-3;
+
+/// Fewest block pairs one task of the pool evaluates: each task sets up its own clipping
+/// scratch (a few KiB zeroed), which in tasks of a handful of pairs cost more than the pairs.
+const PAIRS_PER_TASK: usize = 32;
 
 /// Initial state of one block.
 #[derive(Clone, Debug)]
@@ -386,7 +392,8 @@ impl World {
         let dt = self.numerics.dt;
         let t0 = Instant::now();
         integrator::kick(&mut self.bodies, &self.total_force, &self.total_torque, 0.5 * dt);
-        integrator::drift(&mut self.bodies, dt);
+        let parallel = self.bodies.len() >= self.parallelism.min_blocks;
+        integrator::drift(&mut self.bodies, dt, parallel);
         self.time = self.time_origin + (self.step_count + 1 - self.step_origin) as f64 * dt;
         self.step_count += 1;
         let t1 = Instant::now();
@@ -469,6 +476,7 @@ impl World {
                 pairs
                     .par_iter()
                     .zip(caches.par_iter_mut())
+                    .with_min_len(PAIRS_PER_TASK)
                     .map_init(PairScratch::default, pair)
                     .collect_into_vec(&mut results);
             }

@@ -10,7 +10,8 @@
 //! O(Δt²). The gyroscopic terms (ω × I ω) are carried exactly by the sub-flows.
 
 use super::state::Bodies;
-use nalgebra::{Unit, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Unit, UnitQuaternion, Vector3};
+use rayon::prelude::*;
 
 /// v += F/m h and L += T h for every block (one half kick with h = Δt/2).
 pub fn kick(bodies: &mut Bodies, force: &[Vector3<f64>], torque: &[Vector3<f64>], h: f64) {
@@ -20,18 +21,43 @@ pub fn kick(bodies: &mut Bodies, force: &[Vector3<f64>], torque: &[Vector3<f64>]
     }
 }
 
-/// x += v Δt, and the free-rotation splitting over Δt for every block.
-pub fn drift(bodies: &mut Bodies, dt: f64) {
-    for j in 0..bodies.len() {
-        bodies.position[j] += bodies.velocity[j] * dt;
-        let q = free_rotation(
-            &bodies.orientation[j],
-            &bodies.angular_momentum[j],
-            &bodies.inertia[j],
-            dt,
-        );
-        bodies.orientation[j] = q;
-        bodies.rotation[j] = q.to_rotation_matrix().into_inner();
+/// x += v Δt, and the free-rotation splitting over Δt for every block; on the thread pool
+/// when `parallel` (each block alone, so the result is the same).
+pub fn drift(bodies: &mut Bodies, dt: f64, parallel: bool) {
+    let Bodies {
+        position,
+        orientation,
+        rotation,
+        velocity,
+        angular_momentum,
+        inertia,
+        ..
+    } = bodies;
+    let block = |(((x, q), r), (v, (l, i))): (
+        ((&mut Vector3<f64>, &mut UnitQuaternion<f64>), &mut Matrix3<f64>),
+        (&Vector3<f64>, (&Vector3<f64>, &Vector3<f64>)),
+    )| {
+        *x += v * dt;
+        *q = free_rotation(q, l, i, dt);
+        *r = q.to_rotation_matrix().into_inner();
+    };
+    let moving = (velocity.iter(), (angular_momentum.iter(), inertia.iter()));
+    if parallel {
+        let moving = velocity.par_iter().zip(angular_momentum.par_iter().zip(inertia.par_iter()));
+        position
+            .par_iter_mut()
+            .zip(orientation.par_iter_mut())
+            .zip(rotation.par_iter_mut())
+            .zip(moving)
+            .for_each(block);
+    } else {
+        let moving = moving.0.zip(moving.1 .0.zip(moving.1 .1));
+        position
+            .iter_mut()
+            .zip(orientation.iter_mut())
+            .zip(rotation.iter_mut())
+            .zip(moving)
+            .for_each(block);
     }
 }
 
