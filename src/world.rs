@@ -6,7 +6,9 @@
 //! 3. geometry: world vertices and bounding boxes of the blocks;
 //! 4. broad phase: the neighbour list (rebuilt only when the margin is used up);
 //! 5. contact: block pairs and block–boundary contacts, in parallel, reduced in a fixed
-//!    order so the result does not depend on the thread count; plus buoyancy;
+//!    order so the result does not depend on the thread count; plus buoyancy. Each listed
+//!    pair clips only the faces its contact cache holds, and is searched in full again when
+//!    its blocks have moved relative to each other by the skin (`contact_skin`);
 //! 6. half kick with the new forces;
 //! 7. stability check (finite state, speeds below `Numerics::max_speed`).
 //!
@@ -132,6 +134,8 @@ pub struct StepStats {
     /// Block pairs with at least one active element pair.
     pub active_block_pairs: usize,
     pub tested_element_pairs: u64,
+    /// Block pairs searched in full (the others were clipped from their contact caches).
+    pub pair_searches: u64,
     pub active_element_pairs: u64,
     pub active_boundary_elements: u64,
 }
@@ -182,6 +186,8 @@ pub struct World {
     pair_caches: Vec<PairCache>,
     /// The pairs `pair_caches` were last aligned to.
     cached_pairs: Vec<(u32, u32)>,
+    /// Angular velocity of each block at the last force evaluation (rad/s).
+    omega: Vec<Vector3<f64>>,
     vertex_offset: Vec<usize>,
     world_vertices: Vec<Point3<f64>>,
     aabbs: Vec<(Point3<f64>, Point3<f64>)>,
@@ -297,6 +303,7 @@ impl World {
             neighbours: NeighbourList::new(numerics.neighbour_margin),
             pair_caches: Vec::new(),
             cached_pairs: Vec::new(),
+            omega: Vec::new(),
             vertex_offset,
             world_vertices: vec![Point3::origin(); off],
             aabbs: vec![(Point3::origin(), Point3::origin()); n],
@@ -435,13 +442,17 @@ impl World {
     }
 
     fn view(&self, j: usize) -> BodyView<'_> {
+        self.view_spinning(j, self.bodies.angular_velocity(j))
+    }
+
+    fn view_spinning(&self, j: usize, omega: Vector3<f64>) -> BodyView<'_> {
         let b = &self.bodies;
         BodyView {
             shape: &self.shapes[b.shape[j] as usize],
             position: b.position[j],
             rotation: b.rotation[j],
             velocity: b.velocity[j],
-            omega: b.angular_velocity(j),
+            omega,
         }
     }
 
@@ -455,6 +466,10 @@ impl World {
         let mut caches = std::mem::take(&mut self.pair_caches);
         align_caches(&mut caches, &mut self.cached_pairs, self.neighbours.pairs());
         let skin = self.contact_skin.filter(|_| faces == FaceSet::Boundary);
+        // ω of each block once, not once per pair it is in.
+        let mut omega = std::mem::take(&mut self.omega);
+        omega.clear();
+        omega.extend((0..self.bodies.len()).map(|j| self.bodies.angular_velocity(j)));
         {
             let this = &*self;
             let pair = |scratch: &mut PairScratch, (&(i, j), cache): (&(u32, u32), &mut PairCache)| {
@@ -462,7 +477,7 @@ impl World {
                 if this.is_fixed(i) && this.is_fixed(j) {
                     return PairWrench::default();
                 }
-                let (a, b) = (this.view(i), this.view(j));
+                let (a, b) = (this.view_spinning(i, omega[i]), this.view_spinning(j, omega[j]));
                 match skin {
                     Some(skin) => block_pair_cached(&law, &a, &b, cache, skin, scratch),
                     None => block_pair(&law, &a, &b, faces, scratch),
@@ -497,7 +512,7 @@ impl World {
                     out[k] = if bd.may_touch(lo, hi, this.time) {
                         block_boundary(
                             &law,
-                            &this.view(j),
+                            &this.view_spinning(j, omega[j]),
                             verts,
                             bd,
                             this.time,
@@ -528,6 +543,7 @@ impl World {
         };
         for (w, &(i, j)) in self.pair_results.iter().zip(self.neighbours.pairs()) {
             stats.tested_element_pairs += w.tested_element_pairs as u64;
+            stats.pair_searches += w.searched as u64;
             if w.active_element_pairs == 0 {
                 continue;
             }
@@ -565,7 +581,7 @@ impl World {
                     self.face_area[j],
                     self.radius[j],
                     &b.velocity[j],
-                    &b.angular_velocity(j),
+                    &omega[j],
                 );
                 self.total_force[j] += f;
                 self.total_torque[j] += t;
@@ -575,13 +591,8 @@ impl World {
             self.total_force[j] = Vector3::zeros();
             self.total_torque[j] = Vector3::zeros();
         }
+        self.omega = omega;
         self.stats = stats;
-    }
-
-    /// Full searches of block pairs done by the contact caches still held (one per pair and
-    /// skin of relative motion).
-    pub fn pair_searches(&self) -> u64 {
-        self.pair_caches.iter().map(|c| c.searches as u64).sum()
     }
 
     /// Stage 7: stop on a non-finite state or a block faster than `max_speed`.

@@ -46,6 +46,7 @@ fn the_cached_kernel_equals_the_full_search_bitwise_on_a_full_scale_rubble() {
         for _ in 0..8 {
             let full = block_pair(&law, &a, &b, FaceSet::Boundary, &mut scratch);
             let cached = block_pair_cached(&law, &a, &b, &mut cache, DEFAULT_CONTACT_SKIN, &mut scratch);
+            searches += cached.searched as u64;
             assert!(
                 same(&full, &cached),
                 "pair ({i}, {j}): cached {cached:?} against full {full:?}"
@@ -54,7 +55,6 @@ fn the_cached_kernel_equals_the_full_search_bitwise_on_a_full_scale_rubble() {
             touching += (full.active_element_pairs > 0) as u64;
             walk(&mut rng, &mut b, 8e-4, 8e-4);
         }
-        searches += cache.searches as u64;
     }
     // Enough touching pairs to stand for the rubble, and both paths of the cache taken often.
     assert!(touching >= 10_000, "{touching} touching evaluations");

@@ -247,15 +247,24 @@ fn the_contact_cache_leaves_every_step_bitwise_unchanged() {
         let sc = Scenario::parse(DENSE, "dense").unwrap();
         let (mut w, _) = sc.build("dense").unwrap();
         w.contact_skin = skin;
+        let (mut searches, mut evaluations) = (0, 0);
         for _ in 0..600 {
             w.step().unwrap();
+            searches += w.stats.pair_searches;
+            evaluations += w.stats.candidate_pairs as u64;
         }
-        (w.bodies.clone(), w.boundary_force.clone(), w.pair_searches())
+        (w.bodies.clone(), w.boundary_force.clone(), (searches, evaluations))
     };
     let (full, full_boundaries, _) = run(None);
     for skin in [Some(keelsim::world::DEFAULT_CONTACT_SKIN), Some(1e-6)] {
-        let (cached, boundaries, searches) = run(skin);
-        assert!(searches > 0, "skin {skin:?}: the cache was never searched");
+        let (cached, boundaries, (searches, evaluations)) = run(skin);
+        // With the default skin both paths of the cache are taken; with 1 µm nearly every
+        // evaluation is a search.
+        let reused = evaluations - searches;
+        assert!(
+            searches > 0 && (skin == Some(1e-6) || reused > evaluations / 2),
+            "skin {skin:?}: {searches} searches in {evaluations} pair evaluations"
+        );
         assert_eq!(boundaries, full_boundaries, "skin {skin:?}: boundary forces");
         for j in 0..full.len() {
             assert_eq!(full.position[j], cached.position[j], "skin {skin:?}: block {j} position");

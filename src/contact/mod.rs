@@ -13,6 +13,15 @@
 //! cancel, which the test `internal_faces_cancel_exactly` checks against the full sum. The
 //! contact law (damping, no tension, friction) is applied to each element pair, whose clipped
 //! area Γ_o then counts only real block surface.
+//!
+//! Contact cache ([`PairCache`], [`block_pair_cached`]): in a rubble a pair's blocks move a few
+//! µm per step relative to each other, so a full search of every face against every plane and
+//! element of the other block finds the same few candidates step after step. A search
+//! records, for each face, the planes and elements it can reach while every point of either
+//! block moves by less than a skin relative to the other; until the blocks have moved that
+//! far, only those are clipped. The rest provably adds nothing (each left-out test bounds a
+//! linear function over a polygon by its vertices), and what is clipped is clipped in the
+//! same order with the same arithmetic, so the wrench is bitwise the full search's.
 
 pub mod boundary;
 pub mod law;

@@ -50,6 +50,9 @@ pub struct PairWrench {
     pub active_element_pairs: u32,
     /// Face–element clippings done (their bounding boxes overlapped).
     pub tested_element_pairs: u32,
+    /// Whether every face of the pair was searched: [`block_pair`] once the blocks' boxes
+    /// meet, [`block_pair_cached`] when its cache was stale.
+    pub searched: bool,
 }
 
 /// Reused per-thread buffers: the vertices of each block in the other's frame, and the
@@ -294,8 +297,6 @@ pub struct PairCache {
     skin: f64,
     /// Role 1 (A's faces in B) and role 2 (B's faces in A).
     roles: [Vec<FaceCandidate>; 2],
-    /// Searches done so far (each one a full search of the pair).
-    pub searches: u32,
 }
 
 impl PairCache {
@@ -345,13 +346,13 @@ pub fn block_pair(
     }
     let out = evaluate(law, a, b, &frames, faces, (&every[0], &every[1]), scratch);
     scratch.every = every;
-    out
+    PairWrench { searched: true, ..out }
 }
 
 /// As [`block_pair`] (boundary faces), searching the pair only when the blocks have moved
 /// relative to each other by the skin (m) since `cache` was filled, and otherwise visiting
 /// only the faces, planes and elements the last search found within the skin. The wrench is
-/// bitwise the one of [`block_pair`] whatever the cache holds (`tests/contact_kernel.rs`).
+/// bitwise the one of [`block_pair`] whatever the cache holds (`tests/contact_cache.rs`).
 pub fn block_pair_cached(
     law: &ContactLaw,
     a: &BodyView,
@@ -362,7 +363,8 @@ pub fn block_pair_cached(
 ) -> PairWrench {
     let frames = Frames::new(a, b);
     let (ra, rb) = (a.shape.bounding_radius, b.shape.bounding_radius);
-    if !(cache.skin == skin && cache.holds(&frames.rab, &frames.tab, &frames.tba, ra, rb)) {
+    let searched = !(cache.skin == skin && cache.holds(&frames.rab, &frames.tab, &frames.tba, ra, rb));
+    if searched {
         frames.place_vertices(a.shape, b.shape, scratch);
         search(a.shape, b.shape, &frames, cache, skin, scratch);
     } else if cache.roles.iter().all(|r| r.is_empty()) {
@@ -370,10 +372,12 @@ pub fn block_pair_cached(
     } else {
         frames.place_vertices(a.shape, b.shape, scratch);
     }
-    if !frames.boxes_meet(a.shape, b.shape, scratch, 0.0) {
-        return PairWrench::default();
-    }
-    evaluate(law, a, b, &frames, FaceSet::Boundary, cache.candidates(), scratch)
+    let out = if frames.boxes_meet(a.shape, b.shape, scratch, 0.0) {
+        evaluate(law, a, b, &frames, FaceSet::Boundary, cache.candidates(), scratch)
+    } else {
+        PairWrench::default()
+    };
+    PairWrench { searched, ..out }
 }
 
 /// Fills `cache` with the faces of both roles that may touch within the skin of the current
@@ -388,7 +392,6 @@ fn search(
 ) {
     cache.pose = Some((frames.rab, frames.tab, frames.tba));
     cache.skin = skin;
-    cache.searches += 1;
     for r in cache.roles.iter_mut() {
         r.clear();
     }

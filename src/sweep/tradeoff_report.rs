@@ -35,7 +35,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
          second on this 2-core machine, which is shared with other work, so wall times of \
          runs made at different times can differ by tens of percent for the same work; the \
          kernel's work (face–element clippings per simulated second, counted the same on any \
-         machine; \"–\" for runs recorded before it was counted) is the cost to compare. \
+         machine by one version of keelsim, whose contact cache decides which clippings are \
+         needed; \"–\" for runs recorded before it was counted) is the cost to compare. \
          \"fixed\": blocks of the far field held fixed (`punch.active_radius_m`).\n",
         m.name
     );
