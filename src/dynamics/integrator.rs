@@ -33,32 +33,34 @@ pub fn drift(bodies: &mut Bodies, dt: f64, parallel: bool) {
         inertia,
         ..
     } = bodies;
-    let block = |(((x, q), r), (v, (l, i))): (
-        ((&mut Vector3<f64>, &mut UnitQuaternion<f64>), &mut Matrix3<f64>),
-        (&Vector3<f64>, (&Vector3<f64>, &Vector3<f64>)),
-    )| {
-        *x += v * dt;
-        *q = free_rotation(q, l, i, dt);
-        *r = q.to_rotation_matrix().into_inner();
-    };
-    let moving = (velocity.iter(), (angular_momentum.iter(), inertia.iter()));
     if parallel {
-        let moving = velocity.par_iter().zip(angular_momentum.par_iter().zip(inertia.par_iter()));
-        position
-            .par_iter_mut()
-            .zip(orientation.par_iter_mut())
-            .zip(rotation.par_iter_mut())
-            .zip(moving)
-            .for_each(block);
+        let motion = velocity.par_iter().zip(angular_momentum.par_iter().zip(inertia.par_iter()));
+        let pose = position.par_iter_mut().zip(orientation.par_iter_mut().zip(rotation.par_iter_mut()));
+        pose.zip(motion)
+            .for_each(|((x, (q, r)), (v, (l, i)))| drift_block(x, q, r, v, l, i, dt));
     } else {
-        let moving = moving.0.zip(moving.1 .0.zip(moving.1 .1));
-        position
-            .iter_mut()
-            .zip(orientation.iter_mut())
-            .zip(rotation.iter_mut())
-            .zip(moving)
-            .for_each(block);
+        let motion = velocity.iter().zip(angular_momentum.iter().zip(inertia.iter()));
+        let pose = position.iter_mut().zip(orientation.iter_mut().zip(rotation.iter_mut()));
+        pose.zip(motion)
+            .for_each(|((x, (q, r)), (v, (l, i)))| drift_block(x, q, r, v, l, i, dt));
     }
+}
+
+/// One block's drift: position x, orientation q and its matrix r, from velocity v, world
+/// angular momentum l and principal moments i.
+#[inline]
+fn drift_block(
+    x: &mut Vector3<f64>,
+    q: &mut UnitQuaternion<f64>,
+    r: &mut Matrix3<f64>,
+    v: &Vector3<f64>,
+    l: &Vector3<f64>,
+    i: &Vector3<f64>,
+    dt: f64,
+) {
+    *x += v * dt;
+    *q = free_rotation(q, l, i, dt);
+    *r = q.to_rotation_matrix().into_inner();
 }
 
 /// Orientation after a torque-free rotation of duration `dt` with world angular momentum
