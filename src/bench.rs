@@ -210,6 +210,8 @@ pub struct StepBench {
     /// Block pairs searched in full per step, over the timed steps (the rest were clipped
     /// from their contact caches).
     pub searches_per_step: f64,
+    /// Face–element clippings per step, over the timed steps.
+    pub clippings_per_step: f64,
     /// Median wall time of one step (s).
     pub median_step: f64,
     /// Fractions of the time in integration, geometry, broad phase, block contacts, boundary contacts.
@@ -221,8 +223,8 @@ impl std::fmt::Display for StepBench {
         let p = self.fractions.map(|x| 100.0 * x);
         write!(
             f,
-            "{} blocks, {} tetrahedra, {} candidate pairs, {} touching block pairs, {} active element pairs, {:.1} pair searches per step: median step {:.2} ms ({:.2} µs per touching pair); integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
-            self.blocks, self.tetrahedra, self.candidate_pairs, self.active_block_pairs, self.active_element_pairs, self.searches_per_step, self.median_step * 1e3, self.median_step * 1e6 / self.active_block_pairs.max(1) as f64, p[0], p[1], p[2], p[3], p[4]
+            "{} blocks, {} tetrahedra, {} candidate pairs, {} touching block pairs, {} active element pairs, {:.1} pair searches and {:.0} clippings per step: median step {:.2} ms ({:.2} µs per touching pair); integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
+            self.blocks, self.tetrahedra, self.candidate_pairs, self.active_block_pairs, self.active_element_pairs, self.searches_per_step, self.clippings_per_step, self.median_step * 1e3, self.median_step * 1e6 / self.active_block_pairs.max(1) as f64, p[0], p[1], p[2], p[3], p[4]
         )
     }
 }
@@ -243,15 +245,18 @@ pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: us
 }
 
 /// Times `steps` steps (after `warmup`) of a saved state (a generated rubble or a checkpoint),
-/// `repeats` times, with water drag off and the indenter as saved.
+/// `repeats` times, with water drag off, the indenter as saved and the given contact skin
+/// (`None`: every pair searched in full at every step).
 pub fn saved_state_timing(
     path: &std::path::Path,
     warmup: u64,
     steps: u64,
     repeats: usize,
+    contact_skin: Option<f64>,
 ) -> Result<StepBench, String> {
     let mut w = crate::checkpoint::SavedState::load(path)?.restore()?;
     w.drag = None;
+    w.contact_skin = contact_skin;
     Ok(time_steps(w, f64::NAN, warmup, steps, repeats))
 }
 
@@ -261,12 +266,13 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
     }
     let mut per_step = Vec::new();
     let before = w.timings;
-    let mut searches = 0;
+    let (mut searches, mut clippings) = (0, 0);
     for _ in 0..repeats {
         let t0 = Instant::now();
         for _ in 0..steps {
             w.step().expect("bench rubble stays stable");
             searches += w.stats.pair_searches;
+            clippings += w.stats.tested_element_pairs;
         }
         per_step.push(t0.elapsed().as_secs_f64() / steps as f64);
     }
@@ -288,6 +294,7 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
         active_block_pairs: w.stats.active_block_pairs,
         active_element_pairs: w.stats.active_element_pairs,
         searches_per_step: searches as f64 / (steps as f64 * repeats as f64),
+        clippings_per_step: clippings as f64 / (steps as f64 * repeats as f64),
         median_step: median(&mut per_step),
         fractions: parts.map(|p| p / total),
     }

@@ -126,6 +126,10 @@ enum Command {
         /// Also time steps of this saved state (rubble.json or checkpoint.json).
         #[arg(long)]
         state: Option<PathBuf>,
+        /// Also time the saved state with every block pair searched in full at every step
+        /// (no contact cache), the same forces at the cost the cache saves.
+        #[arg(long, requires = "state")]
+        full_search: bool,
     },
 }
 
@@ -353,6 +357,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             repeats,
             kernel_samples,
             state,
+            full_search,
         } => {
             println!("keelsim bench on {} threads", rayon::current_num_threads());
             for (name, rate, active) in keelsim::bench::kernel_throughput(kernel_samples) {
@@ -366,8 +371,15 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                 println!("packed rubble (tilts ≤ {}°): {b}", b.tilt_deg);
             }
             if let Some(path) = state {
-                let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats).map_err(|e| anyhow::anyhow!(e))?;
+                let skin = keelsim::world::DEFAULT_CONTACT_SKIN;
+                let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin))
+                    .map_err(|e| anyhow::anyhow!(e))?;
                 println!("saved state {}: {b}", path.display());
+                if full_search {
+                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, None)
+                        .map_err(|e| anyhow::anyhow!(e))?;
+                    println!("saved state {}, full search: {b}", path.display());
+                }
             }
             Ok(())
         }
