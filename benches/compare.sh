@@ -26,6 +26,7 @@ if [[ -d "$tree" ]]; then
   git -C "$tree" checkout --quiet --detach "$base_rev"
 else
   mkdir -p target/compare
+  git worktree prune
   git worktree add --quiet --detach "$tree" "$base_rev"
 fi
 echo "building $base_rev ($(git rev-parse --short "$base_rev")) in $tree" >&2
