@@ -1,4 +1,4 @@
-//! Analysis of a punch-through run (SPEC §4): the plateau force F_MAX, keel thickness h and
+//! Analysis of a punch-through run (method §4): the plateau force F_MAX, keel thickness h and
 //! h_δ0, porosity, shear strength τ_δ0, buoyancy of a rubble cone F_α, the displacement field
 //! v_r(r, y), the keel-bottom profile v_b(r), compaction and the failure angle α_t. Every
 //! rule is a small pure function, documented with its parameters and tested on synthetic data.
@@ -89,7 +89,7 @@ pub fn tau_delta0(f_max: f64, indenter_diameter: f64, h_delta0: f64) -> f64 {
 }
 
 /// Porosity η_r = (V_r − V_i) / V_r with V_r = h a² − π (d/2)² δ0, the rubble volume below
-/// the sheet less the indenter's volume below the sheet (SPEC §4).
+/// the sheet less the indenter's volume below the sheet (method §4).
 pub fn porosity(h: f64, pool_side: f64, indenter_diameter: f64, delta0: f64, ice_volume: f64) -> f64 {
     let v_r = h * pool_side * pool_side - PI * (indenter_diameter / 2.0).powi(2) * delta0;
     (v_r - ice_volume) / v_r

@@ -1,5 +1,5 @@
 //! Broad phase: parry's BVH over the blocks' bounding boxes, and a neighbour list kept over
-//! several steps with a safety margin (SPEC §2.6).
+//! several steps with a safety margin (method §2.6).
 //!
 //! The list is built from boxes loosened by m/2 (m: margin), so two blocks left out were more
 //! than m apart along some axis. Every step bounds how far any point of block j has moved

@@ -1,4 +1,4 @@
-//! The rapier cross-check (SPEC §5): the same punch-through scene on rapier3d, a general-purpose
+//! The rapier cross-check (method §5): the same punch-through scene on rapier3d, a general-purpose
 //! rigid-body engine with an impulse-based contact solver instead of the penalty potential.
 //!
 //! What is shared with the native run, and what is rapier's own:

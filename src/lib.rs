@@ -1,5 +1,6 @@
 //! keelsim: a 3D combined finite–discrete element (FEM–DEM) simulator of ridge-keel
-//! punch-through tests on floating ice rubble. See `SPEC.md` of the project for the method.
+//! punch-through tests on floating ice rubble. The method is in `docs/method.md`, which the module docs cite
+//! by section ("method §2.3").
 //!
 //! Modules, by concept of the method:
 //! - [`geometry`]: blocks, tetrahedra, mass properties, polygon clipping;

@@ -66,7 +66,7 @@ enum Command {
         #[arg(long)]
         friction: Option<f64>,
         /// The engine of the punch: the native FEM–DEM one, or the rapier3d cross-check model
-        /// of the same scene (SPEC §5; numerics from the scenario's [rapier]).
+        /// of the same scene (docs/method.md §5; numerics from the scenario's [rapier]).
         #[arg(long, value_enum, default_value_t = Engine::Native)]
         engine: Engine,
         #[arg(long, short, default_value = "out")]
@@ -94,7 +94,7 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// Measure stability at the corners of the parameter ranges (SPEC §3) and write
+    /// Measure stability at the corners of the parameter ranges (docs/method.md §3) and write
     /// stability.md and stability.csv into OUT.
     Stability {
         #[arg(long, short, default_value = "validation")]

@@ -1,4 +1,4 @@
-//! The punch-through experiment (SPEC §3): generate a rubble under the level ice, then push
+//! The punch-through experiment (method §3): generate a rubble under the level ice, then push
 //! the indenter down through it and record F(δ). Each phase can be checkpointed, interrupted
 //! (Ctrl-C) and resumed, and continues bitwise as an uninterrupted run would.
 

@@ -13,7 +13,7 @@ use crate::world::World;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Threshold of the failure-angle rule (m): v_b falls to 100 mm (SPEC §4).
+/// Threshold of the failure-angle rule (m): v_b falls to 100 mm (method §4).
 pub const FAILURE_THRESHOLD: f64 = 0.1;
 /// Column size of the keel-thickness rule (m).
 pub const KEEL_CELL: f64 = 0.2;
@@ -152,7 +152,7 @@ fn flat(v: &[Vec<[f64; 3]>]) -> Vec<[f64; 3]> {
 }
 
 /// Analyses the run folder `dir` and writes the report files into it.
-/// The keel of a rubble by the SPEC §4 rules: thickness h, thickness under the indenter h_δ0,
+/// The keel of a rubble by the method §4 rules: thickness h, thickness under the indenter h_δ0,
 /// porosity η_r and ice volume.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 pub struct KeelGeometry {

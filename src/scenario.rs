@@ -54,7 +54,7 @@ pub struct Scenario {
     pub blocks: Vec<BlockSpec>,
     #[serde(default)]
     pub block_lattice: Vec<LatticeSpec>,
-    /// Generate a rubble (SPEC §3) instead of, or in addition to, explicit blocks.
+    /// Generate a rubble (method §3) instead of, or in addition to, explicit blocks.
     #[serde(default)]
     pub rubble: Option<RubbleSection>,
     /// Punch the rubble with the indenter after generation.

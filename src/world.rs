@@ -167,7 +167,7 @@ pub struct World {
     pub stats: StepStats,
     /// Which faces the contact kernel clips (the solver always uses `Boundary`).
     pub faces: FaceSet,
-    /// Water drag, on while a rubble is generated, off for the punch (SPEC §2.5).
+    /// Water drag, on while a rubble is generated, off for the punch (method §2.5).
     pub drag: Option<WaterDrag>,
     /// When contact evaluations go through the thread pool (not part of the physics).
     pub parallelism: Parallelism,
@@ -577,12 +577,7 @@ impl World {
         }
         if let Some(drag) = &self.drag {
             for j in 0..b.len() {
-                let (f, t) = drag.force_and_torque(
-                    self.face_area[j],
-                    self.radius[j],
-                    &b.velocity[j],
-                    &omega[j],
-                );
+                let (f, t) = drag.force_and_torque(self.face_area[j], self.radius[j], &b.velocity[j], &omega[j]);
                 self.total_force[j] += f;
                 self.total_torque[j] += t;
             }

@@ -1,4 +1,4 @@
-//! Analytic boundaries (SPEC §2.5): the indenter carries what it holds down, the sheet's
+//! Analytic boundaries (method §2.5): the indenter carries what it holds down, the sheet's
 //! hole lets it through, walls are frictionless and elastic without damping, and the
 //! cheap "may touch" filter never hides a contact.
 

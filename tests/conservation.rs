@@ -1,5 +1,5 @@
 //! Conservation laws of the explicit scheme: an undamped frictionless collision of two
-//! blocks, and the free tumbling of an asymmetric plate (SPEC §2.6).
+//! blocks, and the free tumbling of an asymmetric plate (method §2.6).
 
 mod common;
 use common::*;

@@ -106,7 +106,10 @@ fn the_cached_kernel_equals_the_full_search_for_any_skin_and_deep_overlaps() {
             for _ in 0..30 {
                 let full = block_pair(&law, &a, &b, FaceSet::Boundary, &mut scratch);
                 let cached = block_pair_cached(&law, &a, &b, &mut cache, skin, &mut scratch);
-                assert!(same(&full, &cached), "skin {skin}: cached {cached:?} against full {full:?}");
+                assert!(
+                    same(&full, &cached),
+                    "skin {skin}: cached {cached:?} against full {full:?}"
+                );
                 touching += (full.active_element_pairs > 0) as usize;
                 b.position.y -= 2e-3;
                 walk(&mut rng, &mut b, 1e-3, 2e-3);

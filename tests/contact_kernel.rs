@@ -1,4 +1,4 @@
-//! The potential contact force between elements (SPEC §2.3), checked on random element
+//! The potential contact force between elements (method §2.3), checked on random element
 //! pairs against the laws it must obey, and against the closed form of a thin flat overlap.
 
 use keelsim::contact::{block_pair, BodyView, ContactLaw, FaceSet, PairScratch, PairWrench};
@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Potential only: no damping, no friction, so the force is exactly the SPEC §2.3 integral.
+/// Potential only: no damping, no friction, so the force is exactly the method §2.3 integral.
 const POTENTIAL_ONLY: ContactLaw = ContactLaw {
     penalty: 1e7,
     damping: 0.0,

@@ -28,8 +28,8 @@ fn stacks() -> World {
 }
 
 /// At rest the solver's impulse per step on the indenter equals the buoyancy it holds down,
-/// (ρ_w − ρ_i) V g for each of the three blocks (the probe in `../shared/notes/rapier.md`
-/// closed this to 0.04 %); the sheet holds the fourth block. Tolerance 0.1 %: at rest the
+/// (ρ_w − ρ_i) V g for each of the three blocks (an earlier probe of
+/// rapier closed this to 0.04 %); the sheet holds the fourth block. Tolerance 0.1 %: at rest the
 /// impulses balance the applied loads exactly, and what is left after 3 s is the decay of
 /// rapier's over-damped soft contacts (damping ratio 10), averaged over the last second.
 #[test]

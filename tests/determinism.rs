@@ -267,8 +267,14 @@ fn the_contact_cache_leaves_every_step_bitwise_unchanged() {
         );
         assert_eq!(boundaries, full_boundaries, "skin {skin:?}: boundary forces");
         for j in 0..full.len() {
-            assert_eq!(full.position[j], cached.position[j], "skin {skin:?}: block {j} position");
-            assert_eq!(full.velocity[j], cached.velocity[j], "skin {skin:?}: block {j} velocity");
+            assert_eq!(
+                full.position[j], cached.position[j],
+                "skin {skin:?}: block {j} position"
+            );
+            assert_eq!(
+                full.velocity[j], cached.velocity[j],
+                "skin {skin:?}: block {j} velocity"
+            );
             assert_eq!(
                 full.angular_momentum[j], cached.angular_momentum[j],
                 "skin {skin:?}: block {j} angular momentum"

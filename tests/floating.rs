@@ -1,4 +1,4 @@
-//! Floating equilibrium under the level ice (SPEC §2.5): a block, and a column of blocks,
+//! Floating equilibrium under the level ice (method §2.5): a block, and a column of blocks,
 //! come to rest with the sheet carrying exactly their buoyancy; and a column whose top is
 //! held fixed (the far field of `punch.active_radius_m`).
 

@@ -1,4 +1,4 @@
-//! Coulomb friction (SPEC §2.4): a block pressed against a frictional ceiling by its
+//! Coulomb friction (method §2.4): a block pressed against a frictional ceiling by its
 //! buoyancy slides to rest over the analytic distance, and the regularisation's effect on a
 //! block at rest is the predicted creep.
 

@@ -1,4 +1,4 @@
-//! Stability at the extremes of SPEC §3's ranges (`keelsim::extremes`): at every corner the
+//! Stability at the extremes of method §3's ranges (`keelsim::extremes`): at every corner the
 //! largest step the critical estimate allows keeps the energy bound and stays finite, a step
 //! just above the estimate is refused, and the bound does catch an unstable run.
 

@@ -1,7 +1,7 @@
 //! Contact between a block and an analytic boundary (walls, sheet, indenter): the block's
 //! boundary triangles are clipped against the boundary solid, the boundary potential
 //! φ_b = 4 d / h_b is integrated exactly, and the contact law is applied per element of the
-//! block (SPEC §2.5; the potential is documented in `scene::boundary`).
+//! block (method §2.5; the potential is documented in `scene::boundary`).
 
 use super::law::{damping_and_friction, ContactLaw};
 use super::pair::BodyView;

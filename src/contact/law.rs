@@ -1,4 +1,4 @@
-//! The contact law on one contacting element pair (SPEC §2.4): viscous damping on the
+//! The contact law on one contacting element pair (method §2.4): viscous damping on the
 //! clipped area, no tension, regularised dynamic Coulomb friction.
 
 use nalgebra::Vector3;

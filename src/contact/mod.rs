@@ -1,10 +1,10 @@
 //! Contact: Munjiza's penalty potential contact force between tetrahedral elements, with
-//! damping, no tension and friction (SPEC §2.2–2.4), between blocks and against the
+//! damping, no tension and friction (method §2.2–2.4), between blocks and against the
 //! analytic boundaries.
 //!
 //! Convention for the penalty s: keelsim evaluates **both roles** of every element pair
 //! (each element once as contactor, once as target) and does not scale the sum, exactly as
-//! written in SPEC §2.3. Two flat faces pressed a depth d into each other then feel
+//! written in method §2.3. Two flat faces pressed a depth d into each other then feel
 //! F = 4 s d A (1/h_α + 1/h_β). A code that evaluates one role and doubles it uses an s
 //! that differs from keelsim's by that factor.
 //!

@@ -1,5 +1,5 @@
 //! Contact between two blocks: element pairs culled by their bounding boxes, both roles of
-//! SPEC §2.3 evaluated, and the contact law applied per element pair (SPEC §2.4).
+//! method §2.3 evaluated, and the contact law applied per element pair (method §2.4).
 
 use super::law::{damping_and_friction, ContactLaw};
 use super::potential::{polygon_in_tetra, PositionPolygon, RoleSum, TetraScratch};
@@ -207,7 +207,8 @@ fn face_candidate(
     for (e, tet) in target.tets.iter().enumerate().take(64) {
         let clear = (0..4).any(|m| {
             let r = &tet.lambda_rows[m];
-            q.iter().all(|v| r[0] * v[0] + r[1] * v[1] + r[2] * v[2] + r[3] < -skin / tet.heights[m])
+            q.iter()
+                .all(|v| r[0] * v[0] + r[1] * v[1] + r[2] * v[2] + r[3] < -skin / tet.heights[m])
         });
         if !clear {
             elements |= 1 << e;
@@ -318,7 +319,7 @@ impl PairCache {
     }
 }
 
-/// The contact force and torques between blocks A and B (SPEC §2.3–2.4).
+/// The contact force and torques between blocks A and B (method §2.3–2.4).
 ///
 /// For each element pair (α of A, β of B) whose boxes overlap:
 ///   role 1 (A's faces in β, in B's frame):  f_A += −s Σ ∫_{∂α∩β} φ_β n_α dΓ

@@ -1,4 +1,4 @@
-//! The potential contact force kernel (SPEC §2.2–2.3): a face triangle of one element is
+//! The potential contact force kernel (method §2.2–2.3): a face triangle of one element is
 //! clipped against the four sub-tetrahedra of another element (centroid + one face), on each
 //! of which φ = 4 λ_k is linear, and φ is integrated exactly over the clipped polygons.
 

@@ -1,6 +1,6 @@
 //! Explicit time stepping of rigid bodies: kick–drift–kick leapfrog (velocity Verlet) for
 //! translation and angular momentum, and a symmetric splitting of the free rotation for
-//! the orientation (SPEC §2.6).
+//! the orientation (method §2.6).
 //!
 //! The free rotation of a rigid body, H = Σ L_i² / (2 I_i) in principal axes, is split into
 //! three exactly solvable rotations about the principal axes, composed symmetrically
@@ -34,8 +34,12 @@ pub fn drift(bodies: &mut Bodies, dt: f64, parallel: bool) {
         ..
     } = bodies;
     if parallel {
-        let motion = velocity.par_iter().zip(angular_momentum.par_iter().zip(inertia.par_iter()));
-        let pose = position.par_iter_mut().zip(orientation.par_iter_mut().zip(rotation.par_iter_mut()));
+        let motion = velocity
+            .par_iter()
+            .zip(angular_momentum.par_iter().zip(inertia.par_iter()));
+        let pose = position
+            .par_iter_mut()
+            .zip(orientation.par_iter_mut().zip(rotation.par_iter_mut()));
         pose.zip(motion)
             .for_each(|((x, (q, r)), (v, (l, i)))| drift_block(x, q, r, v, l, i, dt));
     } else {

@@ -1,5 +1,5 @@
 //! Rigid-body dynamics: the state of the blocks (structure of arrays), the explicit
-//! integrator, the numerical parameters and the critical time-step estimate (SPEC §2.6).
+//! integrator, the numerical parameters and the critical time-step estimate (method §2.6).
 
 pub mod integrator;
 pub mod params;

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Physical constants of the scene (SPEC §3 Table 1).
+/// Physical constants of the scene (method §3 Table 1).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Physics {
     /// Gravitational acceleration g (m/s²). Default 9.81.

@@ -1,9 +1,9 @@
 //! The critical time step of the explicit scheme, estimated from the penalty s, the damping
-//! c, the element heights and the block masses (SPEC §2.6).
+//! c, the element heights and the block masses (method §2.6).
 //!
 //! Model: a long chain of equal blocks pressed face to face through their largest faces.
 //! Two faces of area A whose elements have heights h_α, h_β have contact stiffness
-//! k = 4 s A (1/h_α + 1/h_β) (SPEC §2.3) and damping coefficient C = c Γ_o ≈ 2 c A (both
+//! k = 4 s A (1/h_α + 1/h_β) (method §2.3) and damping coefficient C = c Γ_o ≈ 2 c A (both
 //! roles' polygons cover the contact area). The chain's highest mode has
 //! ω² = 4 k / m and damping ratio ζ = 4 C / (2 m ω), and the leapfrog scheme with velocity
 //! damping is stable for Δt ≤ (2/ω)(√(1 + ζ²) − ζ). Against an analytic boundary of

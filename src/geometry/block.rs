@@ -1,4 +1,4 @@
-//! A rigid convex block split into tetrahedra, with its exact mass properties (SPEC §2.1).
+//! A rigid convex block split into tetrahedra, with its exact mass properties (method §2.1).
 
 use super::tetra::{Tetra, FACE_VERTICES};
 use nalgebra::{Matrix3, Point3, SymmetricEigen, UnitQuaternion, Vector3};
@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
 /// A face triangle of an element that lies on the block's boundary. Only these are clipped
-/// in the contact kernel: the internal faces cancel in pairs (SPEC §2.3; proven by the test
+/// in the contact kernel: the internal faces cancel in pairs (method §2.3; proven by the test
 /// `internal_faces_cancel_exactly` in `contact`).
 #[derive(Clone, Debug)]
 pub struct BoundaryTriangle {
@@ -158,7 +158,7 @@ impl BlockShape {
             .iter()
             .map(|t| Tetra::new(t.map(|i| vertices[i as usize])).ok_or(ShapeError::Degenerate))
             .collect::<Result<_, _>>()?;
-        // Mass properties: exact sums over the elements (SPEC §2.1).
+        // Mass properties: exact sums over the elements (method §2.1).
         let volume: f64 = raw.iter().map(|t| t.volume).sum();
         let first: Vector3<f64> = raw.iter().map(|t| t.centroid().coords * t.volume).sum();
         let centroid = first / volume;
@@ -264,7 +264,7 @@ impl BlockShape {
     }
 
     /// Smallest height of an element's vertex above one of its boundary faces (m): it sets
-    /// the steepest potential gradient a touching face meets, 4/h (SPEC §2.3).
+    /// the steepest potential gradient a touching face meets, 4/h (method §2.3).
     pub fn min_boundary_height(&self) -> f64 {
         self.boundary.iter().map(|b| b.height).fold(f64::INFINITY, f64::min)
     }

@@ -1,5 +1,5 @@
 //! Convex polygon clipping (Sutherland–Hodgman) and exact integrals of linear fields over
-//! the clipped polygons. These are the inner kernels of the contact force (SPEC §2.3).
+//! the clipped polygons. These are the inner kernels of the contact force (method §2.3).
 //!
 //! Polygons are small fixed-size arrays: a triangle clipped by at most 9 planes has at most
 //! 12 vertices, so no allocation happens in the hot loop.

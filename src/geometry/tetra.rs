@@ -1,5 +1,5 @@
 //! One tetrahedral finite element: volume, barycentric (volume) coordinates and the
-//! potential φ_T = 4 · min_k λ_k of SPEC §2.2.
+//! potential φ_T = 4 · min_k λ_k of method §2.2.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
@@ -87,7 +87,7 @@ impl Tetra {
         l
     }
 
-    /// The element potential φ_T(P) = 4 · min_k λ_k(P) inside T, 0 outside (SPEC §2.2).
+    /// The element potential φ_T(P) = 4 · min_k λ_k(P) inside T, 0 outside (method §2.2).
     pub fn potential(&self, p: &Point3<f64>) -> f64 {
         let l = self.lambdas(p);
         let m = l.iter().cloned().fold(f64::INFINITY, f64::min);

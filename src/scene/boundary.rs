@@ -1,5 +1,5 @@
 //! Analytic boundaries: fixed or kinematic solids bounded by planes, with the penalty
-//! potential of SPEC §2.2 carried over to a solid: φ_b(x) = 4 d(x) / h_b, where d is the
+//! potential of method §2.2 carried over to a solid: φ_b(x) = 4 d(x) / h_b, where d is the
 //! depth below the nearest bounding plane and h_b the boundary's *potential depth*
 //! (`Numerics::boundary_potential_depth`, default 0.1 m). Only the boundary's potential is
 //! integrated (one role), so a block face of area A pressed a distance d into a boundary
@@ -41,7 +41,7 @@ impl Plane {
     }
 }
 
-/// Prescribed vertical motion of the indenter (SPEC §3): held until `start_time`, then
+/// Prescribed vertical motion of the indenter (method §3): held until `start_time`, then
 /// accelerated at `acceleration` down to `speed`, then moving down at constant speed until
 /// its displacement reaches `max_displacement`, where it stops.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,4 +1,4 @@
-//! Buoyancy: the only external load (SPEC §2.5).
+//! Buoyancy: the only external load (method §2.5).
 
 use nalgebra::Vector3;
 

@@ -1,5 +1,5 @@
 //! Water drag, used only while a rubble is generated (blocks rising through the water).
-//! The punch itself has no hydrodynamic forces (SPEC §2.5); drag only speeds up the
+//! The punch itself has no hydrodynamic forces (method §2.5); drag only speeds up the
 //! dissipation of the blocks' energy during generation, which is physical there.
 
 use nalgebra::Vector3;

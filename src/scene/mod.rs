@@ -1,5 +1,5 @@
 //! The scene around the rubble: analytic boundaries (pool walls, level ice sheet with its
-//! hole, indenter) with their kinematics, and buoyancy (SPEC §2.5, §3).
+//! hole, indenter) with their kinematics, and buoyancy (method §2.5, §3).
 
 pub mod boundary;
 pub mod buoyancy;

@@ -1,4 +1,4 @@
-//! Rubble generation (SPEC §3): blocks with random sizes are laid out under water below the
+//! Rubble generation (method §3): blocks with random sizes are laid out under water below the
 //! level ice, given seeded random translational and rotational velocities, and released to
 //! float up under the sheet, where they settle into a keel.
 //!
