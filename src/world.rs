@@ -72,10 +72,6 @@ impl Parallelism {
 /// settled rubble at Δt = 2e-4 s, while the faces it adds to each search stay few.
 pub const DEFAULT_CONTACT_SKIN: f64 = 2e-3;
 
-/// Fewest block pairs one task of the pool evaluates: each task sets up its own clipping
-/// scratch (a few KiB zeroed), which in tasks of a handful of pairs cost more than the pairs.
-const PAIRS_PER_TASK: usize = 32;
-
 /// Initial state of one block.
 #[derive(Clone, Debug)]
 pub struct BlockInit {
@@ -491,7 +487,6 @@ impl World {
                 pairs
                     .par_iter()
                     .zip(caches.par_iter_mut())
-                    .with_min_len(PAIRS_PER_TASK)
                     .map_init(PairScratch::default, pair)
                     .collect_into_vec(&mut results);
             }

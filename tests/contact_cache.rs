@@ -56,7 +56,10 @@ fn the_cached_kernel_equals_the_full_search_bitwise_on_a_full_scale_rubble() {
             walk(&mut rng, &mut b, 8e-4, 8e-4);
         }
     }
-    // Enough touching pairs to stand for the rubble, and both paths of the cache taken often.
+    // Enough touching pairs to stand for the rubble (the issue asks for ≥ 10 000), and both
+    // paths of the cache taken: each pair's first evaluation is a search, and steps of up to
+    // 0.8 mm per axis leave a 2 mm skin every two to four steps, so at least a quarter of the
+    // evaluations must reuse the cache.
     assert!(touching >= 10_000, "{touching} touching evaluations");
     let reused = evaluations - searches;
     assert!(

@@ -258,8 +258,11 @@ fn the_contact_cache_leaves_every_step_bitwise_unchanged() {
     let (full, full_boundaries, _) = run(None);
     for skin in [Some(keelsim::world::DEFAULT_CONTACT_SKIN), Some(1e-6)] {
         let (cached, boundaries, (searches, evaluations)) = run(skin);
-        // With the default skin both paths of the cache are taken; with 1 µm nearly every
-        // evaluation is a search.
+        // Both paths must be exercised for the comparison to mean anything. With the 2 mm skin
+        // a pair's blocks, which move a few to a few hundred µm a step here, stay within the
+        // skin for several steps, so most evaluations reuse the cache (76 % when this test was
+        // written; below half would mean the validity bound had become far too tight). With
+        // 1 µm nearly every evaluation is a search.
         let reused = evaluations - searches;
         assert!(
             searches > 0 && (skin == Some(1e-6) || reused > evaluations / 2),

@@ -30,4 +30,4 @@ pub mod potential;
 
 pub use boundary::{block_boundary, BoundaryWrench};
 pub use law::{damping_and_friction, ContactLaw};
-pub use pair::{block_pair, block_pair_cached, BodyView, FaceCandidate, FaceSet, PairCache, PairScratch, PairWrench};
+pub use pair::{block_pair, block_pair_cached, BodyView, FaceSet, PairCache, PairScratch, PairWrench};

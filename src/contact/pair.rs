@@ -66,7 +66,6 @@ pub struct PairScratch {
     touched: Vec<u32>,
     polygons: TetraScratch,
     faces_buf: [PositionPolygon; 2],
-    every: [Vec<FaceCandidate>; 2],
 }
 
 impl Default for PairScratch {
@@ -79,7 +78,6 @@ impl Default for PairScratch {
             touched: Vec::new(),
             polygons: TetraScratch::default(),
             faces_buf: [PositionPolygon::empty(); 2],
-            every: [Vec::new(), Vec::new()],
         }
     }
 }
@@ -228,7 +226,7 @@ fn role_integrals(
     contactor: &BlockShape,
     target: &BlockShape,
     faces: FaceSet,
-    candidates: &[FaceCandidate],
+    candidates: impl Iterator<Item = FaceCandidate>,
     verts: &[Point3<f64>],
     rot: &Matrix3<f64>,
     sums: &mut [RoleSum],
@@ -312,11 +310,6 @@ impl PairCache {
         let room = self.skin - 1e-9;
         spin * ra + (tab - ta0).norm() < room && spin * rb + (tba - tb0).norm() < room
     }
-
-    /// The candidate faces of role 1 (A's faces in B) and role 2 (B's faces in A).
-    pub fn candidates(&self) -> (&[FaceCandidate], &[FaceCandidate]) {
-        (&self.roles[0], &self.roles[1])
-    }
 }
 
 /// The contact force and torques between blocks A and B (method §2.3–2.4).
@@ -340,13 +333,8 @@ pub fn block_pair(
     if !frames.boxes_meet(a.shape, b.shape, scratch, 0.0) {
         return PairWrench::default();
     }
-    let mut every = std::mem::take(&mut scratch.every);
-    for (role, shape) in every.iter_mut().zip([a.shape, b.shape]) {
-        role.clear();
-        role.extend((0..face_count(shape, faces)).map(FaceCandidate::every));
-    }
-    let out = evaluate(law, a, b, &frames, faces, (&every[0], &every[1]), scratch);
-    scratch.every = every;
+    let every = |shape| (0..face_count(shape, faces)).map(FaceCandidate::every);
+    let out = evaluate(law, a, b, &frames, faces, (every(a.shape), every(b.shape)), scratch);
     PairWrench { searched: true, ..out }
 }
 
@@ -374,7 +362,9 @@ pub fn block_pair_cached(
         frames.place_vertices(a.shape, b.shape, scratch);
     }
     let out = if frames.boxes_meet(a.shape, b.shape, scratch, 0.0) {
-        evaluate(law, a, b, &frames, FaceSet::Boundary, cache.candidates(), scratch)
+        let [role1, role2] = &cache.roles;
+        let candidates = (role1.iter().copied(), role2.iter().copied());
+        evaluate(law, a, b, &frames, FaceSet::Boundary, candidates, scratch)
     } else {
         PairWrench::default()
     };
@@ -463,7 +453,7 @@ fn evaluate(
     b: &BodyView,
     frames: &Frames,
     faces: FaceSet,
-    (cand_a, cand_b): (&[FaceCandidate], &[FaceCandidate]),
+    (cand_a, cand_b): (impl Iterator<Item = FaceCandidate>, impl Iterator<Item = FaceCandidate>),
     scratch: &mut PairScratch,
 ) -> PairWrench {
     let (sa, sb) = (a.shape, b.shape);
