@@ -231,7 +231,7 @@ impl std::fmt::Display for StepBench {
 
 /// Times `steps` steps (after `warmup`) of a packed rubble of `n` blocks, `repeats` times.
 /// The active element pairs are counted at the end, after `warmup` steps of settling.
-pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: usize) -> StepBench {
+pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: usize) -> Result<StepBench, String> {
     let w = packed_rubble(
         n,
         11,
@@ -241,7 +241,7 @@ pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: us
             ..Numerics::default()
         },
     );
-    time_steps(w, tilt_deg, warmup, steps, repeats)
+    time_steps(w, tilt_deg, warmup, steps, repeats).map_err(|e| format!("packed rubble of {n} blocks: {e}"))
 }
 
 /// Times `steps` steps (after `warmup`) of a saved state (a generated rubble or a checkpoint),
@@ -257,12 +257,14 @@ pub fn saved_state_timing(
     let mut w = crate::checkpoint::SavedState::load(path)?.restore()?;
     w.drag = None;
     w.contact_skin = contact_skin;
-    Ok(time_steps(w, f64::NAN, warmup, steps, repeats))
+    time_steps(w, f64::NAN, warmup, steps, repeats).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usize) -> StepBench {
-    for _ in 0..warmup {
-        w.step().expect("bench rubble stays stable");
+/// `steps` steps `repeats` times after `warmup`; fails if the world turns unstable.
+fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usize) -> Result<StepBench, String> {
+    let unstable = |k: u64, e: crate::world::Instability| format!("unstable at step {k} of the bench: {e}");
+    for k in 0..warmup {
+        w.step().map_err(|e| unstable(k, e))?;
     }
     let mut per_step = Vec::new();
     let before = w.timings;
@@ -270,7 +272,7 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
     for _ in 0..repeats {
         let t0 = Instant::now();
         for _ in 0..steps {
-            w.step().expect("bench rubble stays stable");
+            w.step().map_err(|e| unstable(w.step_count, e))?;
             searches += w.stats.pair_searches;
             clippings += w.stats.tested_element_pairs;
         }
@@ -286,7 +288,7 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
         d(t.boundary_contacts, before.boundary_contacts),
     ];
     let total: f64 = parts.iter().sum();
-    StepBench {
+    Ok(StepBench {
         blocks: w.bodies.len(),
         tilt_deg,
         tetrahedra: w.bodies.shape.iter().map(|&s| w.shapes[s as usize].tets.len()).sum(),
@@ -297,5 +299,5 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
         clippings_per_step: clippings as f64 / (steps as f64 * repeats as f64),
         median_step: median(&mut per_step),
         fractions: parts.map(|p| p / total),
-    }
+    })
 }

@@ -212,7 +212,82 @@ impl SavedState {
             std::fs::read_to_string(path)
         }
         .map_err(|e| format!("{}: cannot read saved state: {e}", read.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: not a keelsim saved state: {e}", read.display()))
+        let state: Self =
+            serde_json::from_str(&text).map_err(|e| format!("{}: not a keelsim saved state: {e}", read.display()))?;
+        state
+            .check()
+            .map_err(|e| format!("{}: not a usable saved state: {e}", read.display()))?;
+        Ok(state)
+    }
+
+    /// Whether the state can be restored: array lengths that agree, shape indices in range,
+    /// finite numbers, unit quaternions (to 1e-6) and a usable time step.
+    pub fn check(&self) -> Result<(), String> {
+        let finite = |what: &str, v: &[f64]| {
+            if v.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err(format!("{what} holds a non-finite number: {v:?}"))
+            }
+        };
+        finite("time", &[self.time, self.time_origin])?;
+        if !(self.numerics.dt.is_finite() && self.numerics.dt > 0.0) {
+            return Err(format!(
+                "numerics.dt is {}; it must be a finite number > 0",
+                self.numerics.dt
+            ));
+        }
+        let nb = self.boundaries.len();
+        for (what, len) in [
+            ("boundary_force", self.boundary_force.len()),
+            ("boundary_torque", self.boundary_torque.len()),
+        ] {
+            if len != nb {
+                return Err(format!("{what} has {len} entries for {nb} boundaries"));
+            }
+        }
+        for (k, (f, t)) in self.boundary_force.iter().zip(&self.boundary_torque).enumerate() {
+            finite(
+                &format!("boundary {k}'s force and torque"),
+                &[f.as_slice(), t.as_slice()].concat(),
+            )?;
+        }
+        if !self.fixed.is_empty() && self.fixed.len() != self.bodies.len() {
+            return Err(format!(
+                "fixed has {} entries for {} blocks (it must be empty or one per block)",
+                self.fixed.len(),
+                self.bodies.len()
+            ));
+        }
+        for (j, b) in self.bodies.iter().enumerate() {
+            if b.shape as usize >= self.shapes.len() {
+                return Err(format!(
+                    "block {j} names shape {}, but the state has {} shapes",
+                    b.shape,
+                    self.shapes.len()
+                ));
+            }
+            let numbers: Vec<f64> = [
+                &b.position[..],
+                &b.orientation,
+                &b.velocity,
+                &b.angular_momentum,
+                &b.contact_force,
+                &b.contact_torque,
+                &b.pending_force,
+                &b.pending_torque,
+            ]
+            .concat();
+            finite(&format!("block {j}"), &numbers)?;
+            let norm = b.orientation.iter().map(|q| q * q).sum::<f64>().sqrt();
+            if (norm - 1.0).abs() > 1e-6 {
+                return Err(format!(
+                    "block {j}'s orientation {:?} is not a unit quaternion (norm {norm})",
+                    b.orientation
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -97,16 +97,46 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
         .map_err(|e| other(format!("{}: not a keelsim run folder ({e})", dir.display())))?;
     let plan: Plan =
         serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).map_err(other)?).map_err(other)?;
-    let record: ExperimentRecord = std::fs::read_to_string(dir.join("experiment.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default();
+    let record_path = dir.join("experiment.json");
+    let record: ExperimentRecord = match std::fs::read_to_string(&record_path) {
+        Ok(t) => serde_json::from_str(&t).map_err(|e| {
+            other(format!(
+                "{}: not a keelsim run record ({e}); it is left as it is (move the folder away to run the scenario again)",
+                record_path.display()
+            ))
+        })?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => ExperimentRecord::default(),
+        Err(e) => return Err(other(format!("{}: cannot read: {e}", record_path.display()))),
+    };
+    let finished = match plan {
+        Plan::Generate => record.generation.is_some(),
+        _ => record.punch.is_some(),
+    };
+    if finished {
+        return Err(other(format!(
+            "{}: the run is finished ({} records it); there is nothing to resume (`keelsim analyse {}` rewrites its report)",
+            dir.display(),
+            record_path.display(),
+            dir.display()
+        )));
+    }
     let ckpt = dir.join("checkpoint.json");
     let saved = if checkpoint::exists(&ckpt) {
         Some(SavedState::load(&ckpt).map_err(other)?)
     } else {
         None
     };
+    if saved.is_none() && !checkpoint::exists(&dir.join(SETTLE_DIR).join("checkpoint.json")) {
+        let phase = if matches!(plan, Plan::Generate | Plan::Full) && record.generation.is_none() {
+            "generation"
+        } else {
+            "punch"
+        };
+        eprintln!(
+            "keelsim: {} holds no checkpoint (the run stopped before its first one): the {phase} starts again from its beginning",
+            dir.display()
+        );
+    }
     let name = dir.join("scenario.toml").display().to_string();
     continue_plan(&text, &name, &plan, dir, ctl, saved, record)
 }

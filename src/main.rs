@@ -16,8 +16,8 @@ use std::time::Duration;
     about = "FEM–DEM simulator of ridge-keel punch-through tests on floating ice rubble"
 )]
 struct Cli {
-    /// Worker threads (0: one per core). Results do not depend on it.
-    #[arg(long, global = true, default_value_t = 0)]
+    /// Worker threads (0: one per core; at most 1024). Results do not depend on it.
+    #[arg(long, global = true, default_value_t = 0, value_parser = thread_count)]
     threads: usize,
     #[command(subcommand)]
     command: Command,
@@ -62,8 +62,8 @@ enum Command {
         /// The saved rubble (rubble.json written by `keelsim generate`).
         #[arg(long)]
         rubble: PathBuf,
-        /// Block friction for this punch (overrides the scenario).
-        #[arg(long)]
+        /// Block friction for this punch (overrides the scenario), in [0, 2].
+        #[arg(long, value_parser = friction_value)]
         friction: Option<f64>,
         /// The engine of the punch: the native FEM–DEM one, or the rapier3d cross-check model
         /// of the same scene (docs/method.md §5; numerics from the scenario's [rapier]).
@@ -114,14 +114,14 @@ enum Command {
         /// Block counts of the packed rubbles to time.
         #[arg(long, value_delimiter = ',', default_values_t = [1000usize, 2000], num_args = 0..)]
         blocks: Vec<usize>,
-        /// Steps per timing window.
-        #[arg(long, default_value_t = 20)]
+        /// Steps per timing window (≥ 1).
+        #[arg(long, default_value_t = 20, value_parser = at_least_one::<u64>)]
         steps: u64,
-        /// Timing windows (the median is reported).
-        #[arg(long, default_value_t = 5)]
+        /// Timing windows (the median is reported; ≥ 1).
+        #[arg(long, default_value_t = 5, value_parser = at_least_one::<usize>)]
         repeats: usize,
-        /// Block-pair evaluations per kernel timing window.
-        #[arg(long, default_value_t = 5000)]
+        /// Block-pair evaluations per kernel timing window (≥ 1).
+        #[arg(long, default_value_t = 5000, value_parser = at_least_one::<usize>)]
         kernel_samples: usize,
         /// Also time steps of this saved state (rubble.json or checkpoint.json).
         #[arg(long)]
@@ -148,6 +148,34 @@ fn main() -> ExitCode {
     }
 }
 
+/// `--friction`: μ by the rule of the scenario key `punch.friction`.
+fn friction_value(s: &str) -> Result<f64, String> {
+    let mu: f64 = s.parse().map_err(|e| format!("{s:?} is not a number ({e})"))?;
+    keelsim::scenario::check_friction(mu).map_err(|allowed| format!("{mu}: {allowed}"))
+}
+
+/// `--threads`: 0 (one per core) up to 1024.
+fn thread_count(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if n <= 1024 => Ok(n),
+        Ok(n) => Err(format!("{n}: at most 1024 threads (0 takes one per core)")),
+        Err(e) => Err(format!("{s:?} is not a whole number ({e})")),
+    }
+}
+
+/// A count that must be at least 1.
+fn at_least_one<T>(s: &str) -> Result<T, String>
+where
+    T: std::str::FromStr + From<u8> + PartialOrd,
+    T::Err: std::fmt::Display,
+{
+    match s.parse::<T>() {
+        Ok(n) if n >= T::from(1) => Ok(n),
+        Ok(_) => Err("must be at least 1".into()),
+        Err(e) => Err(format!("{s:?} is not a whole number ({e})")),
+    }
+}
+
 /// Checkpoint interval and the Ctrl-C flag for the long phases.
 fn control(quiet: bool) -> Control {
     let ctl = Control {
@@ -165,7 +193,10 @@ fn control(quiet: bool) -> Control {
     ctl
 }
 
-fn report(record: &ExperimentRecord, dir: &std::path::Path) {
+/// Prints what a run produced; fails if the analysis of its punch failed (the run's records
+/// are kept: `keelsim analyse DIR` retries it).
+fn report(record: &ExperimentRecord, dir: &std::path::Path) -> anyhow::Result<()> {
+    let mut analysis = Ok(());
     if record.punch.is_some() {
         match keelsim::report::analyse(dir) {
             Ok(s) => eprintln!(
@@ -178,7 +209,13 @@ fn report(record: &ExperimentRecord, dir: &std::path::Path) {
                 s.porosity,
                 s.tau_delta0_pa.map_or("–".into(), |t| format!("{:.3}", t / 1e3))
             ),
-            Err(e) => eprintln!("keelsim: the analysis of {} failed: {e}", dir.display()),
+            Err(e) => {
+                analysis = Err(anyhow::anyhow!(
+                    "the analysis of {} failed: {e} (the run itself is complete; `keelsim analyse {}` tries again)",
+                    dir.display(),
+                    dir.display()
+                ))
+            }
         }
     }
     if let Some(g) = &record.generation {
@@ -203,6 +240,7 @@ fn report(record: &ExperimentRecord, dir: &std::path::Path) {
         );
     }
     eprintln!("keelsim: results in {}", dir.display());
+    analysis
 }
 
 fn read_text(f: &std::path::Path) -> anyhow::Result<String> {
@@ -220,8 +258,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                 &out,
                 &control(quiet),
             )?;
-            report(&rec, &out);
-            Ok(())
+            report(&rec, &out)
         }
         Command::Punch {
             file,
@@ -237,8 +274,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                 Engine::Rapier => Plan::Crosscheck { rubble, friction },
             };
             let rec = experiment::start(&text, &file.display().to_string(), plan, &out, &control(quiet))?;
-            report(&rec, &out);
-            Ok(())
+            report(&rec, &out)
         }
         Command::Sweep {
             manifest,
@@ -285,8 +321,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
         }
         Command::Resume { dir, quiet } => {
             let rec = experiment::resume(&dir, &control(quiet))?;
-            report(&rec, &dir);
-            Ok(())
+            report(&rec, &dir)
         }
         Command::Run {
             file,
@@ -313,8 +348,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                     Plan::Generate
                 };
                 let rec = experiment::start(&text, &name, plan, &out, &control(quiet))?;
-                report(&rec, &out);
-                return Ok(());
+                return report(&rec, &out);
             }
             if steps.is_some() || duration.is_some() {
                 scenario.run.steps = steps;
@@ -367,7 +401,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                 );
             }
             for (n, tilt) in blocks.iter().flat_map(|&n| [(n, 0.0), (n, 0.01)]) {
-                let b = keelsim::bench::step_timing(n, tilt, 50, steps, repeats);
+                let b = keelsim::bench::step_timing(n, tilt, 50, steps, repeats).map_err(|e| anyhow::anyhow!(e))?;
                 println!("packed rubble (tilts ≤ {}°): {b}", b.tilt_deg);
             }
             if let Some(path) = state {

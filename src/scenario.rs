@@ -311,6 +311,16 @@ pub struct RunSettings {
     pub vtk_every: u64,
 }
 
+/// A friction coefficient μ as every input takes it (scenario keys, sweep manifests,
+/// `--friction`): a finite number in [0, 2]; otherwise what is allowed.
+pub fn check_friction(mu: f64) -> Result<f64, String> {
+    if mu.is_finite() && (0.0..=2.0).contains(&mu) {
+        Ok(mu)
+    } else {
+        Err("must be a finite number in [0, 2]".into())
+    }
+}
+
 struct Ctx<'a> {
     file: &'a str,
 }
@@ -347,11 +357,7 @@ impl Ctx<'_> {
     }
     fn friction(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64, ScenarioError> {
         let v = v.unwrap_or(default);
-        if v.is_finite() && (0.0..=2.0).contains(&v) {
-            Ok(v)
-        } else {
-            Err(self.err(key, v, "must be in [0, 2]"))
-        }
+        check_friction(v).map_err(|allowed| self.err(key, v, &allowed))
     }
 }
 

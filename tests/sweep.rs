@@ -571,3 +571,32 @@ overrides = { rubble = { dt_s = 3.0e-4 } }
     assert!(rec.contains("\"porosity\""), "{rec}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A case that fails (here a Δt far above the critical estimate, refused at its start) does
+/// not stop the others, and the sweep fails at the end naming it, after writing the results
+/// of the cases that finished.
+#[test]
+fn a_sweep_with_a_failed_case_fails_naming_it_and_keeps_the_rest() {
+    let (dir, manifest) = sweep_folder(
+        "fail",
+        &one_rubble_manifest(
+            "fail",
+            "none",
+            "",
+            "[[variants]]\nname = \"dt_huge\"\noverrides = { numerics = { dt_s = 0.5 } }\n",
+        ),
+    );
+    let e = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap_err();
+    assert!(
+        e.contains("1 of the 2 cases run failed") && e.contains("dt_huge"),
+        "{e}"
+    );
+    let table = std::fs::read_to_string(dir.join("fail_results.csv")).unwrap();
+    assert_eq!(
+        table.lines().count(),
+        2,
+        "the header and the finished base case: {table}"
+    );
+    assert!(table.lines().nth(1).unwrap().starts_with("a,native,base,"), "{table}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

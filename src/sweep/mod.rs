@@ -211,8 +211,8 @@ impl Manifest {
             .iter()
             .chain(m.variants.iter().flat_map(|v| v.frictions.iter().flatten()))
         {
-            if !(mu.is_finite() && (0.0..=2.0).contains(mu)) {
-                return Err(format!("{f}: friction {mu}: must be in [0, 2]"));
+            if let Err(allowed) = crate::scenario::check_friction(*mu) {
+                return Err(format!("{f}: friction {mu}: {allowed}"));
             }
         }
         if m.rubbles.is_empty() || (m.frictions.is_empty() && m.report != "rubbles") {
@@ -640,7 +640,9 @@ pub fn run(
             rubbles.insert(r.name.clone(), rubble_of(r, &base, &root, ctl)?);
         }
     }
-    // 2. The punches, `jobs` at a time.
+    // 2. The punches, `jobs` at a time. A case that fails (an unstable variant, say) is
+    // reported, the others go on, and the sweep fails at the end naming it.
+    let failed: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
     let run_case = |i: usize| -> Result<(), String> {
         let c = &cases[i];
         let r = rubble_entry(c);
@@ -716,6 +718,7 @@ pub fn run(
                     "case {} failed, going on with the others: {e}",
                     c.dir.display()
                 ));
+                failed.lock().unwrap().push(c.dir.display().to_string());
                 Ok(())
             }
             Ok(_) => crate::report::analyse(&c.dir)
@@ -752,6 +755,16 @@ pub fn run(
     }
     let finished = finished_on_disk()?;
     write_all(&finished)?;
+    let failed = failed.into_inner().unwrap();
+    if !failed.is_empty() {
+        return Err(format!(
+            "{} of the {} cases run failed (their messages are above; the results table and the report cover the {} finished cases): {}",
+            failed.len(),
+            missing.len(),
+            finished.len(),
+            failed.join(", ")
+        ));
+    }
     Ok(finished)
 }
 

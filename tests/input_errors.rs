@@ -1,0 +1,181 @@
+//! Input that does not make sense is refused where it enters, with the file or option named
+//! and what is allowed, and the process exits non-zero: command-line values and saved
+//! states (the scenario keys are covered by tests/scenario_input.rs).
+
+use keelsim::checkpoint::SavedState;
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+const QUICK_RUBBLE: &str = "validation/quick_case/rubble.json";
+
+/// Runs the keelsim binary; returns (exit code, stderr).
+fn keelsim(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_keelsim"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the keelsim binary runs");
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn command_line_values_outside_their_range_are_refused() {
+    let punch = [
+        "punch",
+        "scenarios/quick.toml",
+        "--rubble",
+        QUICK_RUBBLE,
+        "--out",
+        "/nonexistent/x",
+    ];
+    for (extra, option, allowed) in [
+        (vec!["--friction", "5"], "--friction", "[0, 2]"),
+        (vec!["--friction=-0.3"], "--friction", "[0, 2]"),
+        (vec!["--friction", "nan"], "--friction", "[0, 2]"),
+        (vec!["--threads", "10000"], "--threads", "at most 1024"),
+    ] {
+        let args: Vec<&str> = punch.iter().copied().chain(extra.iter().copied()).collect();
+        let (code, err) = keelsim(&args);
+        assert_eq!(code, Some(2), "{extra:?} must be refused: {err}");
+        assert!(err.contains(option) && err.contains(allowed), "{extra:?}: {err}");
+    }
+    for option in ["--repeats", "--steps", "--kernel-samples"] {
+        let (code, err) = keelsim(&["bench", "--blocks", option, "0"]);
+        assert_eq!(code, Some(2), "bench {option} 0 must be refused: {err}");
+        assert!(err.contains(option) && err.contains("at least 1"), "{option}: {err}");
+    }
+}
+
+/// The quick case's rubble, changed by `edit`, written to a file of its own.
+fn edited_state(name: &str, edit: impl Fn(&mut Value)) -> PathBuf {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(QUICK_RUBBLE);
+    let mut v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    edit(&mut v);
+    let out = std::env::temp_dir().join(format!("keelsim_bad_state_{name}_{}.json", std::process::id()));
+    std::fs::write(&out, serde_json::to_string(&v).unwrap()).unwrap();
+    out
+}
+
+#[test]
+fn inconsistent_saved_states_are_refused_naming_file_and_field() {
+    let good = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(QUICK_RUBBLE);
+    SavedState::load(&good).expect("the committed state loads");
+    type Edit = Box<dyn Fn(&mut Value)>;
+    let cases: [(&str, Edit, &str); 5] = [
+        (
+            "no_boundary_force",
+            Box::new(|v| v["boundary_force"] = Value::Array(vec![])),
+            "boundary_force",
+        ),
+        (
+            "fixed_length",
+            Box::new(|v| v["fixed"] = Value::Array(vec![Value::Bool(true)])),
+            "fixed has 1 entries",
+        ),
+        (
+            "shape_index",
+            Box::new(|v| v["bodies"][3]["shape"] = 100000.into()),
+            "block 3 names shape",
+        ),
+        (
+            "quaternion",
+            Box::new(|v| v["bodies"][5]["orientation"] = serde_json::json!([2.0, 0.0, 0.0, 0.0])),
+            "block 5's orientation",
+        ),
+        ("dt", Box::new(|v| v["numerics"]["dt"] = (-1.0).into()), "numerics.dt"),
+    ];
+    for (name, edit, says) in cases {
+        let path = edited_state(name, edit);
+        let err = match SavedState::load(&path) {
+            Ok(_) => panic!("{name}: the state must be refused"),
+            Err(e) => e,
+        };
+        let _ = std::fs::remove_file(&path);
+        assert!(
+            err.contains(&path.display().to_string()),
+            "{name}: names the file: {err}"
+        );
+        assert!(err.contains(says), "{name}: says what is wrong ({says}): {err}");
+    }
+}
+
+#[test]
+fn a_punch_from_an_inconsistent_state_exits_non_zero_naming_the_file() {
+    let path = edited_state("cli", |v| v["boundary_torque"] = Value::Array(vec![]));
+    let out = std::env::temp_dir().join(format!("keelsim_bad_state_out_{}", std::process::id()));
+    let p = path.display().to_string();
+    let (code, err) = keelsim(&[
+        "punch",
+        "scenarios/quick.toml",
+        "--rubble",
+        &p,
+        "--out",
+        &out.display().to_string(),
+        "--quiet",
+    ]);
+    let _ = std::fs::remove_file(&path);
+    let _ = std::fs::remove_dir_all(&out);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains(&p) && err.contains("boundary_torque"), "{err}");
+}
+
+#[test]
+fn a_bench_of_a_state_that_turns_unstable_exits_non_zero_naming_it() {
+    let path = edited_state("bench", |v| v["numerics"]["dt"] = 0.05.into());
+    let p = path.display().to_string();
+    let (code, err) = keelsim(&[
+        "bench",
+        "--blocks",
+        "--kernel-samples",
+        "1",
+        "--steps",
+        "1",
+        "--repeats",
+        "1",
+        "--state",
+        &p,
+    ]);
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains(&p) && err.contains("unstable"), "{err}");
+}
+
+/// A copy of the committed quick case's run records (no checkpoint) in a folder of its own.
+fn finished_run_folder(name: &str) -> PathBuf {
+    let from = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("validation/quick_case");
+    let dir = std::env::temp_dir().join(format!("keelsim_finished_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in ["scenario.toml", "plan.json", "experiment.json", "force.csv"] {
+        std::fs::copy(from.join(f), dir.join(f)).unwrap();
+    }
+    dir
+}
+
+#[test]
+fn resume_refuses_a_finished_run_and_a_damaged_record_and_keeps_their_results() {
+    let dir = finished_run_folder("done");
+    let force = std::fs::read(dir.join("force.csv")).unwrap();
+    let (code, err) = keelsim(&["resume", &dir.display().to_string(), "--quiet"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("the run is finished") && err.contains("nothing to resume"),
+        "{err}"
+    );
+    // A truncated record is not taken for an empty one (which would run the punch again).
+    let record = std::fs::read_to_string(dir.join("experiment.json")).unwrap();
+    std::fs::write(dir.join("experiment.json"), &record[..record.len() / 2]).unwrap();
+    let (code, err) = keelsim(&["resume", &dir.display().to_string(), "--quiet"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("experiment.json") && err.contains("not a keelsim run record"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("force.csv")).unwrap(),
+        force,
+        "force.csv untouched"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
