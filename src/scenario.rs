@@ -97,6 +97,10 @@ pub struct RubbleSection {
     pub release_gap_m: Option<f64>,
     /// Volume fraction of ice in the release volume (–). Default 0.15.
     pub release_fraction: Option<f64>,
+    /// Placement tries in a row that may fail before the release volume is deepened by one
+    /// block thickness (1 … 1 000 000). Default 400. More tries pack the release closer to
+    /// `release_fraction` (random placement jams below it), so the rubble forms sooner.
+    pub release_tries: Option<u32>,
     /// Water drag coefficient C_d while the rubble forms (–). Default 1.0; 0 turns drag off.
     pub drag_coefficient: Option<f64>,
     /// Generation-only penalty (N/m²): a softer contact while the rubble forms allows a longer
@@ -762,6 +766,10 @@ impl Scenario {
                 }
                 f
             },
+            release_tries: match r.release_tries.unwrap_or(crate::scene::rubble::DEFAULT_RELEASE_TRIES) {
+                n @ 1..=1_000_000 => n,
+                n => return Err(c.err("rubble.release_tries", n, "must be a whole number in 1 … 1 000 000")),
+            },
             density: physics.ice_density,
         };
         if spec.elongated_fraction + spec.small_fraction > 1.0 {
@@ -938,6 +946,7 @@ impl Scenario {
         let physics = self.physics(file)?;
         let numerics = self.numerics(file)?;
         let boundaries = self.boundaries(file, &numerics)?;
+        let mut release_note = None;
         let (shapes, inits) = match self.generation(file, &physics)? {
             Some((spec, _)) => {
                 let pool = self.pool.as_ref().map_or(0.0, |p| p.side_m);
@@ -953,13 +962,20 @@ impl Scenario {
                     value: format!("{} blocks", spec.blocks),
                     allowed: e,
                 })?;
+                if l.ice_fraction < 0.9 * spec.release_fraction {
+                    release_note = Some(format!(
+                        "{file}: the release is {:.2} m deep with an ice fraction of {:.3}: placing the randomly oriented blocks jams below rubble.release_fraction = {}, so the volume deepens after rubble.release_tries = {} failed tries in a row",
+                        l.release_depth, l.ice_fraction, spec.release_fraction, spec.release_tries
+                    ));
+                }
                 (l.shapes, l.blocks)
             }
             None => self.blocks(file, &physics)?,
         };
         let settings = self.run_settings(file, numerics.dt)?;
-        let world =
+        let mut world =
             World::new(shapes, &inits, boundaries, physics, numerics).map_err(|e| LoadError::Setup(file.into(), e))?;
+        world.warnings.extend(release_note);
         Ok((world, settings))
     }
 }

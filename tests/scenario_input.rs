@@ -64,6 +64,9 @@ fn bad_values_name_file_key_value_and_range() {
             .replace("dt_s = 1e-4", "dt_s = 1e-4\nfriction = 3.0"),
     );
     assert!(e.contains("numerics.friction") && e.contains("[0, 2]"), "{e}");
+    let quick = include_str!("../scenarios/quick.toml");
+    let e = build_err(&quick.replace("release_fraction = 0.25", "release_fraction = 0.25\nrelease_tries = 0"));
+    assert!(e.contains("rubble.release_tries") && e.contains("1 … 1 000 000"), "{e}");
 }
 
 #[test]

@@ -562,7 +562,7 @@ overrides = { rubble = { dt_s = 3.0e-4 } }
     assert_eq!(csv.lines().count(), 4, "{csv}");
     let md = std::fs::read_to_string(dir.join("gen.md")).unwrap();
     assert!(
-        md.contains("| 2e-4 | 1e7 | 2 |") && md.contains("| 3e-4 | 1e7 | 1 |"),
+        md.contains("| 2e-4 | 1e7 | 400 | 2 |") && md.contains("| 3e-4 | 1e7 | 400 | 1 |"),
         "{md}"
     );
     assert!(md.contains("seed by seed (1 seed;"), "{md}");

@@ -6,8 +6,11 @@
 //! uniformly random position in a release volume below the indenter's bottom, and is kept
 //! only if it overlaps no block placed before (exact separating-axis test of the two boxes,
 //! with a gap). The release volume spans the pool (less a wall gap) and is deep enough for
-//! the ice to fill `release_fraction` of it; when 400 tries in a row fail, it is deepened by
-//! one block thickness. Random orientations and velocities make the blocks tumble, glide and
+//! the ice to fill `release_fraction` of it; when `release_tries` tries in a row fail, it is
+//! deepened by one block thickness. Randomly oriented plates jam long before they fill 0.25 of
+//! a volume, so the volume is usually deepened; `RubbleLayout::ice_fraction` says how full it
+//! ended, and more tries pack it closer to the jamming limit (a shallower release, which the
+//! rubble rises from sooner). Random orientations and velocities make the blocks tumble, glide and
 //! collide as they rise, so the keel they form is disordered (aligned blocks released on a
 //! lattice would rise as tidy stacks). The number of blocks is given, or follows from a
 //! target keel depth h and an assumed porosity η: N = (1 − η) h a² / V̄, with V̄ the mean
@@ -18,6 +21,9 @@ use crate::world::BlockInit;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// Placement tries in a row before the release volume is deepened, unless a scenario says.
+pub const DEFAULT_RELEASE_TRIES: u32 = 400;
 
 /// Size distribution and release of a generated rubble.
 #[derive(Clone, Debug, PartialEq)]
@@ -46,6 +52,8 @@ pub struct RubbleSpec {
     pub release_gap: f64,
     /// Volume fraction of ice in the release volume (–). Default 0.15.
     pub release_fraction: f64,
+    /// Placement tries in a row that may fail before the release volume is deepened.
+    pub release_tries: u32,
     /// Ice density (kg/m³).
     pub density: f64,
 }
@@ -98,6 +106,10 @@ pub struct RubbleLayout {
     pub blocks: Vec<BlockInit>,
     /// Deepest block centroid at release (m, negative).
     pub lowest_y: f64,
+    /// Depth of the release volume below its top at the end of the layout (m).
+    pub release_depth: f64,
+    /// Ice fraction of that volume (–): `release_fraction` unless placement jammed.
+    pub ice_fraction: f64,
 }
 
 /// Do two boxes (centres, rotation matrices with the box axes as columns, half extents)
@@ -220,7 +232,7 @@ pub fn layout(spec: &RubbleSpec, pool: f64, top_y: f64) -> Result<RubbleLayout, 
                 }
             }
             fails += 1;
-            if fails >= 400 {
+            if fails >= spec.release_tries {
                 depth += spec.thickness;
                 fails = 0;
             }
@@ -252,6 +264,8 @@ pub fn layout(spec: &RubbleSpec, pool: f64, top_y: f64) -> Result<RubbleLayout, 
         shapes,
         blocks,
         lowest_y,
+        release_depth: depth,
+        ice_fraction: ice / (pool * pool * depth),
     })
 }
 
@@ -273,6 +287,7 @@ mod tests {
             release_spin: 0.5,
             release_gap: 0.05,
             release_fraction: 0.15,
+            release_tries: DEFAULT_RELEASE_TRIES,
             density: 920.0,
         }
     }
@@ -293,6 +308,40 @@ mod tests {
         assert!(sizes
             .iter()
             .all(|v| (0.7..=1.5).contains(&v[0]) && (0.7..=1.5).contains(&v[2]) && v[1] == 0.2));
+    }
+
+    #[test]
+    fn more_placement_tries_pack_the_release_shallower_and_the_fraction_is_reported() {
+        // 300 blocks asking for 0.25 of the volume: placement jams, so the volume deepens.
+        let asked = RubbleSpec {
+            release_fraction: 0.25,
+            ..spec()
+        };
+        let few = layout(&asked, 12.0, -0.03).unwrap();
+        let many = layout(
+            &RubbleSpec {
+                release_tries: 20 * DEFAULT_RELEASE_TRIES,
+                ..asked.clone()
+            },
+            12.0,
+            -0.03,
+        )
+        .unwrap();
+        let ice: f64 = few.shapes.iter().map(|s| s.volume).sum();
+        for l in [&few, &many] {
+            // The fraction reported is the ice over the final volume (to rounding).
+            let f = ice / (12.0 * 12.0 * l.release_depth);
+            assert!((l.ice_fraction - f).abs() < 1e-12 * f, "{} {f}", l.ice_fraction);
+            assert!(l.ice_fraction < 0.25 && -l.lowest_y < l.release_depth + 0.03);
+        }
+        // 20 × the tries reach a denser release (0.102 → 0.132 at this seed).
+        assert!(
+            many.ice_fraction > few.ice_fraction + 0.02,
+            "{} {}",
+            few.ice_fraction,
+            many.ice_fraction
+        );
+        assert!(many.lowest_y > few.lowest_y);
     }
 
     #[test]

@@ -1,9 +1,10 @@
 //! The rubble report (`report = "rubbles"`): generations only, no punch. Every rubble of the
 //! manifest is generated (or its finished generation kept) and tabulated with its keel: h,
-//! h_δ0, porosity, and the generation's steps and wall time. Rubbles are grouped by their
-//! generation numerics (Δt and s while the rubble forms); each group gets its mean and spread
-//! over seeds, and each later group its seed-by-seed change from the first, so that a change
-//! of generation numerics can be set against the scatter between random rubbles.
+//! h_δ0, porosity, and the generation's steps and wall time. Rubbles are grouped by how they
+//! formed (Δt and s while the rubble forms, the release's placement tries); each group gets
+//! its mean and spread over seeds, and each later group its seed-by-seed change from the
+//! earlier group it differs from least, so that a change of how rubbles form can be set
+//! against the scatter between random rubbles.
 
 use super::{Manifest, RubbleEntry};
 use crate::punch::GenerationOutcome;
@@ -20,6 +21,8 @@ pub struct Generated {
     /// Time step and penalty while the rubble formed (s, N/m²).
     pub dt_s: f64,
     pub penalty_n_m2: f64,
+    /// Placement tries of the release layout (`rubble.release_tries`).
+    pub release_tries: u32,
     pub generation: GenerationOutcome,
     pub keel: KeelGeometry,
 }
@@ -65,10 +68,16 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
             .and_then(|r| r.penalty_n_m2)
             .or(sc.numerics.penalty_n_m2)
             .unwrap_or(d.penalty),
+        release_tries: rubble
+            .and_then(|r| r.release_tries)
+            .unwrap_or(crate::scene::rubble::DEFAULT_RELEASE_TRIES),
         generation,
         keel,
     }))
 }
+
+/// How a rubble formed: Δt (s), penalty (N/m²) and release tries.
+type Formation = (f64, f64, u32);
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {
     let (m, sd, _) = super::table2_report::mean_sd_ci(v);
@@ -118,6 +127,7 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
         "seed",
         "generation_dt_s",
         "generation_penalty_n_m2",
+        "release_tries",
         "blocks",
         "simulated_s",
         "steps",
@@ -135,6 +145,7 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
             g.seed.map_or(String::new(), |s| s.to_string()),
             g.dt_s.to_string(),
             g.penalty_n_m2.to_string(),
+            g.release_tries.to_string(),
             g.keel.blocks.to_string(),
             g.generation.simulated_time.to_string(),
             g.generation.steps.to_string(),
@@ -161,17 +172,18 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
     );
     let _ = writeln!(
         md,
-        "| rubble | seed | Δt while forming (s) | s while forming (N/m²) | blocks | simulated (s) | steps | wall (min) | h (m) | h_δ0 (m) | η |"
+        "| rubble | seed | Δt while forming (s) | s while forming (N/m²) | release tries | blocks | simulated (s) | steps | wall (min) | h (m) | h_δ0 (m) | η |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for g in rows {
         let _ = writeln!(
             md,
-            "| {} | {} | {:e} | {:e} | {} | {:.1} | {} | {:.1} | {:.3} | {:.3} | {:.3} |",
+            "| {} | {} | {:e} | {:e} | {} | {} | {:.1} | {} | {:.1} | {:.3} | {:.3} | {:.3} |",
             g.name,
             g.seed.map_or("–".into(), |s| s.to_string()),
             g.dt_s,
             g.penalty_n_m2,
+            g.release_tries,
             g.keel.blocks,
             g.generation.simulated_time,
             g.generation.steps,
@@ -182,16 +194,16 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
         );
     }
 
-    // Groups by generation numerics, in order of first appearance.
-    let mut groups: Vec<((f64, f64), Vec<&Generated>)> = Vec::new();
+    // Groups by how the rubble formed, in order of first appearance.
+    let mut groups: Vec<(Formation, Vec<&Generated>)> = Vec::new();
     for g in rows {
-        let key = (g.dt_s, g.penalty_n_m2);
+        let key = (g.dt_s, g.penalty_n_m2, g.release_tries);
         match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, v)) => v.push(g),
             None => groups.push((key, vec![g])),
         }
     }
-    let _ = writeln!(md, "\n## By generation numerics\n");
+    let _ = writeln!(md, "\n## By generation numerics and release\n");
     let _ = writeln!(
         md,
         "Mean ± sample standard deviation over the seeds of each group; the cost is the \
@@ -199,14 +211,14 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
     );
     let _ = writeln!(
         md,
-        "| Δt (s) | s (N/m²) | rubbles | h (m) | h_δ0 (m) | η | steps | wall (min) |"
+        "| Δt (s) | s (N/m²) | release tries | rubbles | h (m) | h_δ0 (m) | η | steps | wall (min) |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
-    for ((dt, s), v) in &groups {
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    for ((dt, s, tries), v) in &groups {
         let col = |f: &dyn Fn(&Generated) -> f64| v.iter().map(|g| f(g)).collect::<Vec<_>>();
         let _ = writeln!(
             md,
-            "| {dt:e} | {s:e} | {} | {} | {} | {} | {} | {} |",
+            "| {dt:e} | {s:e} | {tries} | {} | {} | {} | {} | {} | {} |",
             v.len(),
             pm(&col(&|g| g.keel.h_m), 1.0, 3),
             pm(&col(&|g| g.keel.h_delta0_m), 1.0, 3),
@@ -215,8 +227,16 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
             pm(&col(&|g| g.generation.wall_time_s), 1.0 / 60.0, 1),
         );
     }
-    if let Some(((dt0, s0), first)) = groups.first() {
-        for ((dt, s), v) in groups.iter().skip(1) {
+    // Each later group against the earlier one it differs from in the fewest settings (the
+    // first of those), so that one change is measured at a time where the manifest has it.
+    let differences =
+        |a: &Formation, b: &Formation| usize::from(a.0 != b.0) + usize::from(a.1 != b.1) + usize::from(a.2 != b.2);
+    for (i, ((dt, s, tries), v)) in groups.iter().enumerate().skip(1) {
+        let key = (*dt, *s, *tries);
+        let Some(((dt0, s0, tries0), first)) = groups[..i].iter().min_by_key(|(k, _)| differences(k, &key)) else {
+            continue;
+        };
+        {
             let pairs: Vec<(&Generated, &Generated)> = v
                 .iter()
                 .filter_map(|g| {
@@ -231,8 +251,8 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
             let diff = |f: &dyn Fn(&Generated) -> f64| pairs.iter().map(|(a, b)| f(b) - f(a)).collect::<Vec<_>>();
             let _ = writeln!(
                 md,
-                "\nΔt = {dt:e} s, s = {s:e} N/m² against Δt = {dt0:e} s, s = {s0:e} N/m², seed by \
-                 seed ({} {}; mean ± sd of the change): h {} %, h_δ0 {} %, η {} (absolute), \
+                "\nΔt = {dt:e} s, s = {s:e} N/m², {tries} release tries against Δt = {dt0:e} s, \
+                 s = {s0:e} N/m², {tries0} tries, seed by seed ({} {}; mean ± sd of the change): h {} %, h_δ0 {} %, η {} (absolute), \
                  steps {} %.",
                 pairs.len(),
                 if pairs.len() == 1 { "seed" } else { "seeds" },
