@@ -306,6 +306,14 @@ fn continue_plan(
         record.scenario = name.to_string();
     }
     let physics = scenario.physics(name).map_err(LoadError::from)?;
+    // Every part of the scenario the plan will use is checked before the first step, so a
+    // bad [punch] or [rapier] key fails now, not after a generation of many minutes.
+    if !matches!(plan, Plan::Generate) {
+        scenario.punch_settings(name).map_err(LoadError::from)?;
+    }
+    if matches!(plan, Plan::Crosscheck { .. }) {
+        scenario.rapier_settings(name).map_err(LoadError::from)?;
+    }
     let progress: Option<PhaseProgress> = saved
         .as_ref()
         .and_then(|s| serde_json::from_value(s.phase.clone()).ok());

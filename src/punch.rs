@@ -181,7 +181,7 @@ impl Default for Control {
 pub enum PhaseError {
     #[error("{0}")]
     Io(String),
-    #[error("{source} Records so far are in {}; the last checkpoint (if the engine writes them) is {}.", .dir.display(), checkpoint::existing(&.dir.join("checkpoint.json")).display())]
+    #[error("{source} Records so far are in {}; {}", .dir.display(), last_checkpoint(.dir))]
     Unstable { source: Instability, dir: PathBuf },
     #[error("interrupted at t = {time:.3} s; the records so far are kept in {}. This model cannot be resumed: run the same command again to start over.", .dir.display())]
     Stopped { time: f64, dir: PathBuf },
@@ -192,6 +192,19 @@ pub enum PhaseError {
         checkpoint: PathBuf,
         dir: PathBuf,
     },
+}
+
+/// Where an unstable run's last checkpoint is, naming only a file that exists.
+fn last_checkpoint(dir: &Path) -> String {
+    let path = dir.join("checkpoint.json");
+    if checkpoint::exists(&path) {
+        format!(
+            "its last checkpoint, from before the instability, is {}.",
+            checkpoint::existing(&path).display()
+        )
+    } else {
+        "no checkpoint was written before it.".into()
+    }
 }
 
 fn io(e: impl std::fmt::Display) -> PhaseError {

@@ -315,6 +315,30 @@ pub struct RunSettings {
     pub vtk_every: u64,
 }
 
+/// The most blocks a scene may have. Measured on two cores (validation/performance.md): a
+/// block takes about `BYTES_PER_BLOCK` of memory and `STEP_S_PER_BLOCK` of wall time per
+/// step, so 200 000 blocks hold about 4 GB and step in about 1.2 s.
+pub const MAX_BLOCKS: usize = 200_000;
+/// Memory per block of a running scene (bytes; 39 MB resident for the 2149-block detailed
+/// case).
+pub const BYTES_PER_BLOCK: f64 = 18e3;
+/// Wall time per block and step on two cores (s; 12.6 ms for the 2066-block depth_2p5m
+/// rubble).
+pub const STEP_S_PER_BLOCK: f64 = 6.1e-6;
+/// From how many blocks a scene's cost is printed before it starts.
+pub const COST_NOTE_FROM_BLOCKS: usize = 10_000;
+
+/// The note printed before a scene of `blocks` blocks at time step `dt` (s) starts.
+pub fn cost_note(blocks: usize, dt: f64) -> String {
+    let step = blocks as f64 * STEP_S_PER_BLOCK;
+    format!(
+        "{blocks} blocks: expect about {:.1} GB of memory and {:.2} s a step on two cores, {:.1} h of wall time per simulated second at Δt = {dt:e} s",
+        blocks as f64 * BYTES_PER_BLOCK / 1e9,
+        step,
+        step / dt / 3600.0
+    )
+}
+
 /// A friction coefficient μ as every input takes it (scenario keys, sweep manifests,
 /// `--friction`): a finite number in [0, 2]; otherwise what is allowed.
 pub fn check_friction(mu: f64) -> Result<f64, String> {
@@ -412,6 +436,16 @@ impl Scenario {
                 p.ice_density_kg_m3.unwrap_or(d.ice_density),
             )?,
         };
+        if phys.ice_density > phys.water_density {
+            return Err(c.err(
+                "physics.ice_density_kg_m3",
+                phys.ice_density,
+                &format!(
+                    "must not exceed physics.water_density_kg_m3 = {}: buoyancy is what presses the rubble against the sheet, and ice denser than water sinks away from it",
+                    phys.water_density
+                ),
+            ));
+        }
         Ok(phys)
     }
 
@@ -643,6 +677,17 @@ impl Scenario {
                 .non_negative(&key("tilt_deg"), l.tilt_deg.unwrap_or(0.0))?
                 .to_radians();
             let origin = c.finite3(&key("origin_m"), l.origin_m)?;
+            let count = l.count.iter().try_fold(1u64, |n, &k| n.checked_mul(k as u64));
+            if count
+                .and_then(|n| n.checked_add(inits.len() as u64))
+                .is_none_or(|n| n > MAX_BLOCKS as u64)
+            {
+                return Err(c.err(
+                    &key("count"),
+                    format!("{:?}", l.count),
+                    &format!("a scene holds at most {MAX_BLOCKS} blocks"),
+                ));
+            }
             let shape = BlockShape::cuboid(l.size_m, rho)
                 .map_err(|e| c.err(&key("size_m"), format!("{:?}", l.size_m), &e.to_string()))?;
             let si = shapes.len() as u32;
@@ -818,6 +863,26 @@ impl Scenario {
             }
             (None, None) => return Err(c.err("rubble", "no size", "give rubble.blocks or rubble.target_keel_depth_m")),
         };
+        if spec.blocks > MAX_BLOCKS {
+            let key = if r.blocks.is_some() {
+                "rubble.blocks"
+            } else {
+                "rubble.target_keel_depth_m"
+            };
+            let value = match r.target_keel_depth_m {
+                Some(h) if r.blocks.is_none() && spec.blocks == usize::MAX => format!("{h} (too many blocks to count)"),
+                Some(h) if r.blocks.is_none() => format!("{h} (about {} blocks)", spec.blocks),
+                _ => spec.blocks.to_string(),
+            };
+            return Err(c.err(
+                key,
+                value,
+                &format!(
+                    "a scene holds at most {MAX_BLOCKS} blocks ({})",
+                    cost_note(MAX_BLOCKS, 2e-4)
+                ),
+            ));
+        }
         let g = GenerationSettings {
             drag_coefficient: c.non_negative("rubble.drag_coefficient", r.drag_coefficient.unwrap_or(1.0))?,
             settle_speed: c.positive("rubble.settle_speed_m_s", r.settle_speed_m_s.unwrap_or(0.005))?,
@@ -972,10 +1037,24 @@ impl Scenario {
             }
             None => self.blocks(file, &physics)?,
         };
+        if inits.is_empty() {
+            return Err(ScenarioError {
+                file: file.into(),
+                key: "blocks".into(),
+                value: "none".into(),
+                allowed: "the scene has no blocks: give a [rubble] to generate, [[blocks]] or [[block_lattice]]".into(),
+            }
+            .into());
+        }
         let settings = self.run_settings(file, numerics.dt)?;
         let mut world =
             World::new(shapes, &inits, boundaries, physics, numerics).map_err(|e| LoadError::Setup(file.into(), e))?;
         world.warnings.extend(release_note);
+        if inits.len() >= COST_NOTE_FROM_BLOCKS {
+            world
+                .warnings
+                .push(format!("{file}: {}", cost_note(inits.len(), numerics.dt)));
+        }
         Ok((world, settings))
     }
 }

@@ -101,6 +101,11 @@ pub enum SetupError {
     Invalid(String),
 }
 
+/// A new scene that goes unstable within this many steps with Δt within the critical estimate
+/// is taken to have started badly (deep overlaps, blocks outside the pool): its step is stable
+/// for the contact stiffness, so the energy came from the initial positions.
+pub const BAD_START_STEPS: u64 = 100;
+
 /// A run that went unstable: what was seen, and where.
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("the run became unstable at t = {time:.6} s (step {step}): block {block} {what}. Records written up to this point are kept. {remedy}")]
@@ -607,15 +612,22 @@ impl World {
                 } else {
                     "has a non-finite position or velocity (NaN)".to_string()
                 };
+                let estimate = self.critical_step.as_ref().map_or(f64::NAN, |c| c.dt);
+                let remedy = if self.step_count <= BAD_START_STEPS && self.numerics.dt <= estimate {
+                    format!(
+                        "It happened within the first {BAD_START_STEPS} steps of a new scene, so its start is the likely cause rather than Δt: blocks that overlap deeply, or start outside the pool or inside a boundary. Check the initial positions; with a sound start, lower numerics.dt_s (critical estimate {estimate:.3e} s)."
+                    )
+                } else {
+                    format!(
+                        "Lower numerics.dt_s (critical estimate {estimate:.3e} s), or raise numerics.damping_n_s_m3."
+                    )
+                };
                 return Err(Instability {
                     time: self.time,
                     step: self.step_count,
                     block: j,
                     what,
-                    remedy: format!(
-                        "Lower numerics.dt_s (critical estimate {:.3e} s), or raise numerics.damping_n_s_m3.",
-                        self.critical_step.as_ref().map_or(f64::NAN, |c| c.dt)
-                    ),
+                    remedy,
                 });
             }
         }

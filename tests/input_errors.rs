@@ -179,3 +179,85 @@ fn resume_refuses_a_finished_run_and_a_damaged_record_and_keeps_their_results() 
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The build error of the quick case's scenario with `from` replaced by `to`.
+fn quick_with(from: &str, to: &str) -> String {
+    let text = include_str!("../scenarios/quick.toml");
+    assert!(text.contains(from), "quick.toml has {from}");
+    let edited = text.replace(from, to);
+    match keelsim::scenario::Scenario::parse(&edited, "q.toml").and_then(|s| s.build("q.toml").map(|_| ())) {
+        Ok(()) => panic!("{to}: must be refused"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn scenes_that_make_no_physical_sense_are_refused_before_any_step() {
+    let e = match keelsim::scenario::Scenario::parse("", "empty.toml").and_then(|s| s.build("empty.toml")) {
+        Ok(_) => panic!("an empty scenario must be refused"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("empty.toml") && e.contains("no blocks"), "{e}");
+    let e = quick_with("ice_density_kg_m3 = 920.0", "ice_density_kg_m3 = 1100.0");
+    assert!(
+        e.contains("physics.ice_density_kg_m3") && e.contains("water_density"),
+        "{e}"
+    );
+    // Block counts past the limit, given or implied, are refused before anything is allocated.
+    let limit = keelsim::scenario::MAX_BLOCKS.to_string();
+    for (from, to, key) in [
+        (
+            "target_keel_depth_m = 1.2",
+            "target_keel_depth_m = 1.0e6",
+            "rubble.target_keel_depth_m",
+        ),
+        (
+            "thickness_m = 0.2",
+            "thickness_m = 1e-300",
+            "rubble.target_keel_depth_m",
+        ),
+        ("target_keel_depth_m = 1.2", "blocks = 1000000000", "rubble.blocks"),
+    ] {
+        let e = quick_with(from, to);
+        assert!(e.contains(key) && e.contains(&limit), "{to}: {e}");
+    }
+}
+
+#[test]
+fn a_bad_punch_key_fails_before_the_generation_starts() {
+    let text = include_str!("../scenarios/quick.toml").replace("delta_max_m = 0.3", "delta_max_m = -1.0");
+    let dir = std::env::temp_dir().join(format!("keelsim_bad_punch_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("bad.toml");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let (code, err) = keelsim(&[
+        "run",
+        &file.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+        "--quiet",
+    ]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("punch.delta_max_m"), "{err}");
+    assert!(!out.join("generation.csv").exists(), "no generation step was taken");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_instability_at_a_bad_start_blames_the_start_not_the_time_step() {
+    // Two boxes placed half into each other, at a Δt within the estimate.
+    let text = "[run]\nsteps = 200\n[[blocks]]\nsize_m = [1.1, 0.2, 1.1]\nposition_m = [0.0, 0.0, 0.0]\n[[blocks]]\nsize_m = [1.1, 0.2, 1.1]\nposition_m = [0.0, 0.1, 0.0]\n";
+    let sc = keelsim::scenario::Scenario::parse(text, "overlap.toml").unwrap();
+    let (mut w, settings) = sc.build("overlap.toml").unwrap();
+    let dir = std::env::temp_dir().join(format!("keelsim_overlap_{}", std::process::id()));
+    let e = keelsim::run::run(&mut w, &settings, &dir, false)
+        .unwrap_err()
+        .to_string();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        e.contains("unstable") && e.contains("start is the likely cause") && e.contains("overlap"),
+        "{e}"
+    );
+}
