@@ -328,12 +328,27 @@ pub fn remove(path: &Path) {
     let _ = std::fs::remove_file(compressed(path));
 }
 
-/// Writes `target` whole or not at all: `write` fills `TARGET.partial`, which is then renamed
-/// onto `target`, so no reader (a resume, a sweep in another process) finds half a file.
+/// Writes `target` whole or not at all: `write` fills `TARGET.partial`, which is flushed to
+/// disk and then renamed onto `target`, and the folder is flushed after the rename; so no
+/// reader (a resume, a sweep in another process) finds half a file, and a crash of the
+/// machine leaves the old file or the new one.
 pub fn write_whole(target: &Path, write: impl FnOnce(&Path) -> std::io::Result<()>) -> Result<(), String> {
     let mut tmp = target.as_os_str().to_owned();
     tmp.push(".partial");
     let tmp = PathBuf::from(tmp);
-    write(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, target).map_err(|e| format!("{}: {e}", target.display()))
+    write(&tmp)
+        .and_then(|()| std::fs::File::open(&tmp)?.sync_all())
+        .map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, target).map_err(|e| format!("{}: {e}", target.display()))?;
+    // Flushing a folder is not possible everywhere (e.g. some network file systems): the
+    // rename has happened either way.
+    if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
+        let _ = std::fs::File::open(dir).and_then(|d| d.sync_all());
+    }
+    Ok(())
+}
+
+/// [`write_whole`] of the given bytes.
+pub fn write_file_whole(target: &Path, bytes: impl AsRef<[u8]>) -> Result<(), String> {
+    write_whole(target, |part| std::fs::write(part, bytes))
 }

@@ -76,9 +76,9 @@ pub fn start(
     ctl: &Control,
 ) -> Result<ExperimentRecord, ExperimentError> {
     std::fs::create_dir_all(dir).map_err(other)?;
-    std::fs::write(dir.join("scenario.toml"), text).map_err(other)?;
-    std::fs::write(
-        dir.join("plan.json"),
+    checkpoint::write_file_whole(&dir.join("scenario.toml"), text).map_err(other)?;
+    checkpoint::write_file_whole(
+        &dir.join("plan.json"),
         serde_json::to_string_pretty(&plan).map_err(other)?,
     )
     .map_err(other)?;
@@ -121,6 +121,7 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
         )));
     }
     let ckpt = dir.join("checkpoint.json");
+    remove_unfinished_writes(&[ckpt.clone(), dir.join(SETTLE_DIR).join("checkpoint.json")]);
     let saved = if checkpoint::exists(&ckpt) {
         Some(SavedState::load(&ckpt).map_err(other)?)
     } else {
@@ -139,6 +140,25 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
     }
     let name = dir.join("scenario.toml").display().to_string();
     continue_plan(&text, &name, &plan, dir, ctl, saved, record)
+}
+
+/// Removes, saying so, the `.partial` files a kill while saving a state can leave beside it
+/// (`checkpoint::write_whole`): the resume goes on from the last state that was completed.
+fn remove_unfinished_writes(states: &[PathBuf]) {
+    for state in states {
+        for form in [state.clone(), checkpoint::compressed(state)] {
+            let mut partial = form.into_os_string();
+            partial.push(".partial");
+            let partial = PathBuf::from(partial);
+            if partial.exists() {
+                eprintln!(
+                    "keelsim: removing {}, a save that a kill interrupted; the run goes on from the last completed checkpoint",
+                    partial.display()
+                );
+                let _ = std::fs::remove_file(&partial);
+            }
+        }
+    }
 }
 
 /// Subfolder of a punch run where the rubble re-settles at the punch μ.
@@ -285,8 +305,8 @@ fn settle_outcome(saved: &SavedState, path: &Path) -> Result<GenerationOutcome, 
 }
 
 pub(crate) fn save_record(dir: &Path, r: &ExperimentRecord) -> Result<(), ExperimentError> {
-    std::fs::write(
-        dir.join("experiment.json"),
+    checkpoint::write_file_whole(
+        &dir.join("experiment.json"),
         serde_json::to_string_pretty(r).map_err(other)?,
     )
     .map_err(other)

@@ -712,7 +712,7 @@ pub fn punch<E: PunchEngine>(
                 "poses_delta_{:03}mm.json",
                 (sample.delta * 1000.0).round() as u64
             ));
-            std::fs::write(&path, serde_json::to_string(&sample).map_err(io)?).map_err(io)?;
+            checkpoint::write_file_whole(&path, serde_json::to_string(&sample).map_err(io)?).map_err(io)?;
             acc.next_field += 1;
         }
         let progress = || PhaseProgress {

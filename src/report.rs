@@ -213,7 +213,7 @@ pub fn analyse_rubble(dir: &Path) -> Result<KeelGeometry, String> {
     let rubble = SavedState::load(&dir.join("rubble.json"))?.restore()?;
     let keel = keel_of(&rubble, &sc, &name)?;
     record.keel = Some(keel);
-    std::fs::write(&path, serde_json::to_string_pretty(&record).map_err(err)?).map_err(err)?;
+    crate::checkpoint::write_file_whole(&path, serde_json::to_string_pretty(&record).map_err(err)?)?;
     Ok(keel)
 }
 

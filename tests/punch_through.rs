@@ -109,7 +109,12 @@ fn an_interrupted_generation_resumes_to_the_same_rubble() {
         e.to_string().contains(&saved.display().to_string()),
         "names the file: {e}"
     );
+    // A kill while a later checkpoint was being written leaves its unfinished copy beside
+    // the complete one; the resume removes it and goes on from the complete one.
+    let partial = broken.join("checkpoint.json.partial");
+    std::fs::write(&partial, "{\"truncated").unwrap();
     let resumed = experiment::resume(&broken, &Control::default()).unwrap();
+    assert!(!partial.exists(), "the unfinished save is removed");
     // The resumed phase reports the totals of both legs.
     assert_eq!(resumed.generation.unwrap().steps, whole.generation.unwrap().steps);
     assert_eq!(resumed.scenario, "tiny");

@@ -289,5 +289,5 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         };
         let _ = writeln!(md, "| {} | {} | {} | {} | {} |", r.name, blocks, f2(a), f2(b), ratio);
     }
-    std::fs::write(root.join(format!("{}.md", m.name)), md).map_err(|e| e.to_string())
+    crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
 }

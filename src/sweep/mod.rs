@@ -775,7 +775,8 @@ pub fn punch_simulated_s(s: &Summary) -> f64 {
 
 /// `results.csv`: one row per finished case.
 pub fn write_results(path: &Path, rows: &[Finished]) -> Result<(), String> {
-    let mut w = csv::Writer::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    // Built in memory and written whole: another sweep may read the table at any moment.
+    let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
         "rubble",
         "engine",
@@ -828,7 +829,8 @@ pub fn write_results(path: &Path, rows: &[Finished]) -> Result<(), String> {
         ])
         .map_err(|e| e.to_string())?;
     }
-    w.flush().map_err(|e| e.to_string())
+    let bytes = w.into_inner().map_err(|e| format!("{}: {e}", path.display()))?;
+    crate::checkpoint::write_file_whole(path, bytes)
 }
 
 #[cfg(test)]

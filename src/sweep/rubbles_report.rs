@@ -121,7 +121,7 @@ pub fn run(
 
 fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) -> Result<(), String> {
     let csv_path = root.join(format!("{}_results.csv", m.name));
-    let mut w = csv::Writer::from_path(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
         "rubble",
         "seed",
@@ -158,7 +158,8 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
         ])
         .map_err(|e| e.to_string())?;
     }
-    w.flush().map_err(|e| e.to_string())?;
+    let bytes = w.into_inner().map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    crate::checkpoint::write_file_whole(&csv_path, bytes)?;
 
     let mut md = String::new();
     let _ = writeln!(md, "# Generated rubbles\n");
@@ -263,5 +264,5 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
             );
         }
     }
-    std::fs::write(root.join(format!("{}.md", m.name)), md).map_err(|e| e.to_string())
+    crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
 }

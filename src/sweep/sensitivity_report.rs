@@ -87,5 +87,5 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             percent(Some(hi))
         );
     }
-    std::fs::write(root.join(format!("{}.md", m.name)), md).map_err(|e| e.to_string())
+    crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
 }

@@ -617,7 +617,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         );
     }
     compute_section(&mut md, root, m, &all);
-    std::fs::write(root.join(format!("{}.md", m.name)), md).map_err(|e| e.to_string())
+    crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
 }
 
 /// Steps of a phase against the steps its simulated time needs: a record resumed before wall
