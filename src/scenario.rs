@@ -339,6 +339,71 @@ pub fn cost_note(blocks: usize, dt: f64) -> String {
     )
 }
 
+/// Two explicit blocks that overlap deeper than this at the start get a warning (m): a tenth
+/// of the reference's 0.2 m thickness. Shallower overlaps are pushed apart without harm, as
+/// in scenarios/raft_demo.toml, whose tilted lattice starts with overlaps of 1–2 cm.
+pub const START_OVERLAP_TOLERANCE_M: f64 = 0.02;
+
+/// A warning about explicit box blocks that start where they cannot be at rest: two boxes
+/// overlapping by more than `START_OVERLAP_TOLERANCE_M` (the penalty then throws them apart),
+/// or a box reaching outside the pool's walls. Pairs are checked up to 2000 blocks.
+fn placement_warning(file: &str, shapes: &[BlockShape], inits: &[BlockInit], pool: Option<f64>) -> Option<String> {
+    // Block index, centre, axes (columns) and half extents of each box.
+    type Placed = (usize, Vector3<f64>, nalgebra::Matrix3<f64>, Vector3<f64>);
+    let boxes: Vec<Placed> = inits
+        .iter()
+        .enumerate()
+        .filter_map(|(i, b)| match shapes[b.shape as usize].source {
+            crate::geometry::ShapeSource::Cuboid { size } => Some((
+                i,
+                b.position,
+                b.orientation.to_rotation_matrix().into_inner(),
+                Vector3::from(size) / 2.0,
+            )),
+            _ => None,
+        })
+        .collect();
+    let mut found = Vec::new();
+    if boxes.len() <= 2000 {
+        for (k, (i, c, r, h)) in boxes.iter().enumerate() {
+            for (j, c2, r2, h2) in &boxes[k + 1..] {
+                if (c - c2).norm() < h.norm() + h2.norm()
+                    && crate::scene::rubble::boxes_overlap(c, r, h, c2, r2, h2, -START_OVERLAP_TOLERANCE_M)
+                {
+                    found.push(format!(
+                        "blocks {i} and {j} overlap by more than {START_OVERLAP_TOLERANCE_M} m"
+                    ));
+                }
+            }
+        }
+    }
+    if let Some(side) = pool {
+        for (i, c, r, h) in &boxes {
+            // The box's extent along x and z: Σ_k h_k |R_xk|.
+            let reach = |axis: usize| (0..3).map(|k| h[k] * r[(axis, k)].abs()).sum::<f64>();
+            if c.x.abs() + reach(0) > side / 2.0 || c.z.abs() + reach(2) > side / 2.0 {
+                found.push(format!(
+                    "block {i} reaches outside the pool (walls at ±{} m)",
+                    side / 2.0
+                ));
+            }
+        }
+    }
+    if found.is_empty() {
+        return None;
+    }
+    let more = if found.len() > 5 {
+        format!(" and {} more", found.len() - 5)
+    } else {
+        String::new()
+    };
+    found.truncate(5);
+    Some(format!(
+        "{file}: {}{more}: such a start is far from rest, and the contact or wall force throws the blocks apart (an instability is likely); check the blocks' positions",
+        found.join("; ")
+    ))
+}
+
 /// A friction coefficient μ as every input takes it (scenario keys, sweep manifests,
 /// `--friction`): a finite number in [0, 2]; otherwise what is allowed.
 pub fn check_friction(mu: f64) -> Result<f64, String> {
@@ -1011,7 +1076,7 @@ impl Scenario {
         let physics = self.physics(file)?;
         let numerics = self.numerics(file)?;
         let boundaries = self.boundaries(file, &numerics)?;
-        let mut release_note = None;
+        let mut setup_note = None;
         let (shapes, inits) = match self.generation(file, &physics)? {
             Some((spec, _)) => {
                 let pool = self.pool.as_ref().map_or(0.0, |p| p.side_m);
@@ -1028,14 +1093,19 @@ impl Scenario {
                     allowed: e,
                 })?;
                 if l.ice_fraction < 0.9 * spec.release_fraction {
-                    release_note = Some(format!(
+                    setup_note = Some(format!(
                         "{file}: the release is {:.2} m deep with an ice fraction of {:.3}: placing the randomly oriented blocks jams below rubble.release_fraction = {}, so the volume deepens after rubble.release_tries = {} failed tries in a row",
                         l.release_depth, l.ice_fraction, spec.release_fraction, spec.release_tries
                     ));
                 }
                 (l.shapes, l.blocks)
             }
-            None => self.blocks(file, &physics)?,
+            None => {
+                let (shapes, inits) = self.blocks(file, &physics)?;
+                let pool = self.pool.as_ref().map(|p| p.side_m);
+                setup_note = placement_warning(file, &shapes, &inits, pool);
+                (shapes, inits)
+            }
         };
         if inits.is_empty() {
             return Err(ScenarioError {
@@ -1049,7 +1119,7 @@ impl Scenario {
         let settings = self.run_settings(file, numerics.dt)?;
         let mut world =
             World::new(shapes, &inits, boundaries, physics, numerics).map_err(|e| LoadError::Setup(file.into(), e))?;
-        world.warnings.extend(release_note);
+        world.warnings.extend(setup_note);
         if inits.len() >= COST_NOTE_FROM_BLOCKS {
             world
                 .warnings

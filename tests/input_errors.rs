@@ -245,12 +245,33 @@ fn a_bad_punch_key_fails_before_the_generation_starts() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A scene of two 1.1 × 0.2 × 1.1 m boxes, the second's centroid at `second` (m), with
+/// `header` (TOML) before them, built: the world and its run settings.
+fn two_boxes(header: &str, second: [f64; 3]) -> (keelsim::world::World, keelsim::scenario::RunSettings) {
+    let [x, y, z] = second;
+    let text = format!(
+        "{header}[[blocks]]\nsize_m = [1.1, 0.2, 1.1]\nposition_m = [0.0, 0.0, 0.0]\n[[blocks]]\nsize_m = [1.1, 0.2, 1.1]\nposition_m = [{x:?}, {y:?}, {z:?}]\n"
+    );
+    keelsim::scenario::Scenario::parse(&text, "two.toml")
+        .unwrap()
+        .build("two.toml")
+        .unwrap()
+}
+
+/// Whether any warning of `w` contains `text`.
+fn warns(w: &keelsim::world::World, text: &str) -> bool {
+    w.warnings.iter().any(|m| m.contains(text))
+}
+
 #[test]
 fn an_instability_at_a_bad_start_blames_the_start_not_the_time_step() {
     // Two boxes placed half into each other, at a Δt within the estimate.
-    let text = "[run]\nsteps = 200\n[[blocks]]\nsize_m = [1.1, 0.2, 1.1]\nposition_m = [0.0, 0.0, 0.0]\n[[blocks]]\nsize_m = [1.1, 0.2, 1.1]\nposition_m = [0.0, 0.1, 0.0]\n";
-    let sc = keelsim::scenario::Scenario::parse(text, "overlap.toml").unwrap();
-    let (mut w, settings) = sc.build("overlap.toml").unwrap();
+    let (mut w, settings) = two_boxes("[run]\nsteps = 200\n", [0.0, 0.1, 0.0]);
+    assert!(
+        warns(&w, "blocks 0 and 1 overlap by more than 0.02 m"),
+        "flagged before the run: {:?}",
+        w.warnings
+    );
     let dir = std::env::temp_dir().join(format!("keelsim_overlap_{}", std::process::id()));
     let e = keelsim::run::run(&mut w, &settings, &dir, false)
         .unwrap_err()
@@ -260,4 +281,13 @@ fn an_instability_at_a_bad_start_blames_the_start_not_the_time_step() {
         e.contains("unstable") && e.contains("start is the likely cause") && e.contains("overlap"),
         "{e}"
     );
+}
+
+#[test]
+fn blocks_touching_inside_the_pool_raise_no_placement_warning_and_a_block_outside_does() {
+    let pool = "[pool]\nside_m = 4.0\n";
+    let (w, _) = two_boxes(pool, [0.0, 0.195, 0.0]);
+    assert!(!warns(&w, "overlap") && !warns(&w, "outside"), "{:?}", w.warnings);
+    let (w, _) = two_boxes(pool, [1.6, 0.5, 0.0]);
+    assert!(warns(&w, "block 1 reaches outside the pool"), "{:?}", w.warnings);
 }
