@@ -127,6 +127,15 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
     } else {
         None
     };
+    if let Some(s) = &saved {
+        eprintln!(
+            "keelsim: resuming {} from {} (t = {:.3} s, step {})",
+            dir.display(),
+            checkpoint::existing(&ckpt).display(),
+            s.time,
+            s.step
+        );
+    }
     if saved.is_none() && !checkpoint::exists(&dir.join(SETTLE_DIR).join("checkpoint.json")) {
         let phase = if matches!(plan, Plan::Generate | Plan::Full) && record.generation.is_none() {
             "generation"
