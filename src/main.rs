@@ -176,7 +176,9 @@ where
     }
 }
 
-/// Checkpoint interval and the Ctrl-C flag for the long phases.
+/// Checkpoint interval and the interruption flag for the long phases: Ctrl-C (SIGINT),
+/// SIGTERM (what a batch scheduler sends at a time limit or on cancel) and SIGHUP all
+/// checkpoint the phase in progress, which `keelsim resume` continues.
 fn control(quiet: bool) -> Control {
     let ctl = Control {
         progress: !quiet,
@@ -188,7 +190,9 @@ fn control(quiet: bool) -> Control {
         if flag.swap(true, Ordering::SeqCst) {
             std::process::exit(130);
         }
-        eprintln!("\nkeelsim: interrupt received: saving a checkpoint (press Ctrl-C again to quit at once)");
+        eprintln!(
+            "\nkeelsim: interrupt or termination signal received: saving a checkpoint (a second one quits at once)"
+        );
     });
     ctl
 }

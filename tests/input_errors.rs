@@ -291,3 +291,39 @@ fn blocks_touching_inside_the_pool_raise_no_placement_warning_and_a_block_outsid
     let (w, _) = two_boxes(pool, [1.6, 0.5, 0.0]);
     assert!(warns(&w, "block 1 reaches outside the pool"), "{:?}", w.warnings);
 }
+
+#[test]
+fn a_termination_signal_checkpoints_the_run_like_ctrl_c() {
+    let dir = std::env::temp_dir().join(format!("keelsim_sigterm_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_keelsim"))
+        .args([
+            "generate",
+            "scenarios/quick.toml",
+            "--quiet",
+            "--out",
+            &dir.display().to_string(),
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the generation is stepping (its CSV has rows), then send SIGTERM.
+    let csv = dir.join("generation.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(t0.elapsed().as_secs() < 60, "the generation did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let kill = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("keelsim resume"), "says how to go on: {err}");
+    assert!(keelsim::checkpoint::exists(&dir.join("checkpoint.json")), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
