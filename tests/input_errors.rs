@@ -296,7 +296,7 @@ fn blocks_touching_inside_the_pool_raise_no_placement_warning_and_a_block_outsid
 fn a_termination_signal_checkpoints_the_run_like_ctrl_c() {
     let dir = std::env::temp_dir().join(format!("keelsim_sigterm_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_keelsim"))
+    let child = Command::new(env!("CARGO_BIN_EXE_keelsim"))
         .args([
             "generate",
             "scenarios/quick.toml",
