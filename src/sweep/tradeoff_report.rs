@@ -109,26 +109,53 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     } else {
         picks.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
+    // A variant qualifies when every one of its runs (rubbles, μ) is within the bound; its
+    // cost is the mean over its runs, so that one cheap run does not speak for the others.
+    let mut variants: Vec<&str> = Vec::new();
+    for p in &picks {
+        if !variants.contains(&p.3.case.variant.as_str()) {
+            variants.push(&p.3.case.variant);
+        }
+    }
     let pick = |bound: f64| {
-        picks
-            .iter()
-            .find(|p| p.2 <= bound)
-            .map_or("none of the variants".to_string(), |p| {
-                let label = format!("{} / {}", p.3.case.rubble, p.3.case.variant);
-                match (by_work, p.1) {
-                    (true, Some(w)) => format!(
-                        "`{label}` ({w:.3e} clippings per simulated s, {:.1} % off)",
-                        100.0 * p.2
-                    ),
-                    _ => format!("`{label}` ({:.1} s per simulated s, {:.1} % off)", p.0, 100.0 * p.2),
-                }
-            })
+        let mut best: Option<(f64, f64, String, usize)> = None;
+        for v in &variants {
+            let runs: Vec<_> = picks.iter().filter(|p| p.3.case.variant == *v).collect();
+            let worst = runs.iter().map(|p| p.2).fold(0.0, f64::max);
+            let cost = runs
+                .iter()
+                .map(|p| if by_work { p.1.unwrap_or(f64::NAN) } else { p.0 })
+                .sum::<f64>()
+                / runs.len() as f64;
+            if worst > bound || best.as_ref().is_some_and(|b| b.0 <= cost) {
+                continue;
+            }
+            let label = if runs.iter().all(|p| p.3.case.rubble == runs[0].3.case.rubble) {
+                format!("{} / {v}", runs[0].3.case.rubble)
+            } else {
+                v.to_string()
+            };
+            best = Some((cost, worst, label, runs.len()));
+        }
+        best.map_or("none of the variants".to_string(), |(cost, worst, label, n)| {
+            let cost = if by_work {
+                format!("{cost:.3e} clippings per simulated s")
+            } else {
+                format!("{cost:.1} s per simulated s")
+            };
+            let over = if n > 1 {
+                format!(" over its {n} runs")
+            } else {
+                String::new()
+            };
+            format!("`{label}` ({cost}, at most {:.1} % off{over})", 100.0 * worst)
+        })
     };
     let _ = writeln!(md, "\n## Picks\n");
     let _ = writeln!(
         md,
-        "The rule: the cheapest variant whose τ_δ0 is within {:.0} % of the reference for a \
-         quick look, within {:.0} % for a paper (well inside the ±20 % rubble-to-rubble scatter, so \
+        "The rule: the cheapest variant whose τ_δ0 is within {:.0} % of the reference on every \
+         run for a quick look, within {:.0} % for a paper (well inside the ±20 % rubble-to-rubble scatter, so \
          that the ensemble, not the numerics, sets the error bars).\n",
         100.0 * QUICK_LOOK_ERROR,
         100.0 * PAPER_ERROR
