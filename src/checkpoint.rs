@@ -184,7 +184,7 @@ impl SavedState {
                 std::fs::File::create(tmp).and_then(|f| {
                     let mut enc = flate2::write::GzEncoder::new(f, flate2::Compression::default());
                     enc.write_all(text.as_bytes())?;
-                    enc.finish()?.sync_all()
+                    enc.finish().map(drop)
                 })
             } else {
                 std::fs::write(tmp, &text)
@@ -333,9 +333,7 @@ pub fn remove(path: &Path) {
 /// reader (a resume, a sweep in another process) finds half a file, and a crash of the
 /// machine leaves the old file or the new one.
 pub fn write_whole(target: &Path, write: impl FnOnce(&Path) -> std::io::Result<()>) -> Result<(), String> {
-    let mut tmp = target.as_os_str().to_owned();
-    tmp.push(".partial");
-    let tmp = PathBuf::from(tmp);
+    let tmp = partial(target);
     write(&tmp)
         .and_then(|()| std::fs::File::open(&tmp)?.sync_all())
         .map_err(|e| format!("{}: {e}", tmp.display()))?;
@@ -346,6 +344,13 @@ pub fn write_whole(target: &Path, write: impl FnOnce(&Path) -> std::io::Result<(
         let _ = std::fs::File::open(dir).and_then(|d| d.sync_all());
     }
     Ok(())
+}
+
+/// The file [`write_whole`] fills before it renames it onto `target`: `TARGET.partial`.
+pub fn partial(target: &Path) -> PathBuf {
+    let mut name = target.as_os_str().to_owned();
+    name.push(".partial");
+    PathBuf::from(name)
 }
 
 /// [`write_whole`] of the given bytes.

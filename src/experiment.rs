@@ -121,7 +121,8 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
         )));
     }
     let ckpt = dir.join("checkpoint.json");
-    remove_unfinished_writes(&[ckpt.clone(), dir.join(SETTLE_DIR).join("checkpoint.json")]);
+    let settle_ckpt = dir.join(SETTLE_DIR).join("checkpoint.json");
+    remove_unfinished_writes(&[ckpt.clone(), settle_ckpt.clone()]);
     let saved = if checkpoint::exists(&ckpt) {
         Some(SavedState::load(&ckpt).map_err(other)?)
     } else {
@@ -136,7 +137,7 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
             s.step
         );
     }
-    if saved.is_none() && !checkpoint::exists(&dir.join(SETTLE_DIR).join("checkpoint.json")) {
+    if saved.is_none() && !checkpoint::exists(&settle_ckpt) {
         let phase = if matches!(plan, Plan::Generate | Plan::Full) && record.generation.is_none() {
             "generation"
         } else {
@@ -156,9 +157,7 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
 fn remove_unfinished_writes(states: &[PathBuf]) {
     for state in states {
         for form in [state.clone(), checkpoint::compressed(state)] {
-            let mut partial = form.into_os_string();
-            partial.push(".partial");
-            let partial = PathBuf::from(partial);
+            let partial = checkpoint::partial(&form);
             if partial.exists() {
                 eprintln!(
                     "keelsim: removing {}, a save that a kill interrupted; the run goes on from the last completed checkpoint",

@@ -379,9 +379,8 @@ fn placement_warning(file: &str, shapes: &[BlockShape], inits: &[BlockInit], poo
     }
     if let Some(side) = pool {
         for (i, c, r, h) in &boxes {
-            // The box's extent along x and z: Σ_k h_k |R_xk|.
-            let reach = |axis: usize| (0..3).map(|k| h[k] * r[(axis, k)].abs()).sum::<f64>();
-            if c.x.abs() + reach(0) > side / 2.0 || c.z.abs() + reach(2) > side / 2.0 {
+            let reach = crate::scene::rubble::box_extent(r, h);
+            if c.x.abs() + reach.x > side / 2.0 || c.z.abs() + reach.z > side / 2.0 {
                 found.push(format!(
                     "block {i} reaches outside the pool (walls at ±{} m)",
                     side / 2.0

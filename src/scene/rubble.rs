@@ -112,6 +112,12 @@ pub struct RubbleLayout {
     pub ice_fraction: f64,
 }
 
+/// Half extents along the world axes of a box with axes `r` (columns) and half extents `h`:
+/// Σ_m h_m |r_km| along axis k.
+pub fn box_extent(r: &Matrix3<f64>, h: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::from_fn(|k, _| (0..3).map(|m| h[m] * r[(k, m)].abs()).sum::<f64>())
+}
+
 /// Do two boxes (centres, rotation matrices with the box axes as columns, half extents)
 /// overlap, each grown by `gap/2`? Separating-axis test over the 15 candidate axes.
 pub fn boxes_overlap(
@@ -198,8 +204,7 @@ pub fn layout(spec: &RubbleSpec, pool: f64, top_y: f64) -> Result<RubbleLayout, 
                 g(&mut rng),
             ));
             let r = q.to_rotation_matrix().into_inner();
-            // Half extents of the rotated box along the world axes.
-            let ext = Vector3::from_fn(|k, _| (0..3).map(|m| h[m] * r[(k, m)].abs()).sum::<f64>());
+            let ext = box_extent(&r, &h);
             let lo = Vector3::new(-half + ext.x, top_y - depth + ext.y, -half + ext.z);
             let hi = Vector3::new(half - ext.x, top_y - ext.y - spec.release_gap, half - ext.z);
             if lo.x < hi.x && lo.y < hi.y && lo.z < hi.z {
@@ -329,7 +334,9 @@ mod tests {
         .unwrap();
         let ice: f64 = few.shapes.iter().map(|s| s.volume).sum();
         for l in [&few, &many] {
-            // The fraction reported is the ice over the final volume (to rounding).
+            // The fraction reported is the ice over the final volume. `ice` here is summed
+            // from the blocks' tetrahedra, the layout's from the side products, so the two
+            // agree to rounding only: 1e-12 relative is a few hundred ulps of f64.
             let f = ice / (12.0 * 12.0 * l.release_depth);
             assert!((l.ice_fraction - f).abs() < 1e-12 * f, "{} {f}", l.ice_fraction);
             assert!(l.ice_fraction < 0.25 && -l.lowest_y < l.release_depth + 0.03);

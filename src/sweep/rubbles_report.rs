@@ -232,37 +232,36 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
     // first of those), so that one change is measured at a time where the manifest has it.
     let differences =
         |a: &Formation, b: &Formation| usize::from(a.0 != b.0) + usize::from(a.1 != b.1) + usize::from(a.2 != b.2);
-    for (i, ((dt, s, tries), v)) in groups.iter().enumerate().skip(1) {
-        let key = (*dt, *s, *tries);
-        let Some(((dt0, s0, tries0), first)) = groups[..i].iter().min_by_key(|(k, _)| differences(k, &key)) else {
+    for (i, (key, v)) in groups.iter().enumerate().skip(1) {
+        // groups[..i] is never empty here (i ≥ 1).
+        let Some((base, first)) = groups[..i].iter().min_by_key(|(k, _)| differences(k, key)) else {
             continue;
         };
-        {
-            let pairs: Vec<(&Generated, &Generated)> = v
-                .iter()
-                .filter_map(|g| {
-                    let seed = g.seed?;
-                    first.iter().find(|f| f.seed == Some(seed)).map(|f| (*f, *g))
-                })
-                .collect();
-            if pairs.is_empty() {
-                continue;
-            }
-            let rel = |f: &dyn Fn(&Generated) -> f64| pairs.iter().map(|(a, b)| f(b) / f(a) - 1.0).collect::<Vec<_>>();
-            let diff = |f: &dyn Fn(&Generated) -> f64| pairs.iter().map(|(a, b)| f(b) - f(a)).collect::<Vec<_>>();
-            let _ = writeln!(
-                md,
-                "\nΔt = {dt:e} s, s = {s:e} N/m², {tries} release tries against Δt = {dt0:e} s, \
-                 s = {s0:e} N/m², {tries0} tries, seed by seed ({} {}; mean ± sd of the change): h {} %, h_δ0 {} %, η {} (absolute), \
-                 steps {} %.",
-                pairs.len(),
-                if pairs.len() == 1 { "seed" } else { "seeds" },
-                pm(&rel(&|g| g.keel.h_m), 100.0, 1),
-                pm(&rel(&|g| g.keel.h_delta0_m), 100.0, 1),
-                pm(&diff(&|g| g.keel.porosity), 1.0, 3),
-                pm(&rel(&|g| g.generation.steps as f64), 100.0, 0),
-            );
+        let ((dt, s, tries), (dt0, s0, tries0)) = (key, base);
+        let pairs: Vec<(&Generated, &Generated)> = v
+            .iter()
+            .filter_map(|g| {
+                let seed = g.seed?;
+                first.iter().find(|f| f.seed == Some(seed)).map(|f| (*f, *g))
+            })
+            .collect();
+        if pairs.is_empty() {
+            continue;
         }
+        let rel = |f: &dyn Fn(&Generated) -> f64| pairs.iter().map(|(a, b)| f(b) / f(a) - 1.0).collect::<Vec<_>>();
+        let diff = |f: &dyn Fn(&Generated) -> f64| pairs.iter().map(|(a, b)| f(b) - f(a)).collect::<Vec<_>>();
+        let _ = writeln!(
+            md,
+            "\nΔt = {dt:e} s, s = {s:e} N/m², {tries} release tries against Δt = {dt0:e} s, \
+             s = {s0:e} N/m², {tries0} tries, seed by seed ({} {}; mean ± sd of the change): h {} %, h_δ0 {} %, η {} (absolute), \
+             steps {} %.",
+            pairs.len(),
+            if pairs.len() == 1 { "seed" } else { "seeds" },
+            pm(&rel(&|g| g.keel.h_m), 100.0, 1),
+            pm(&rel(&|g| g.keel.h_delta0_m), 100.0, 1),
+            pm(&diff(&|g| g.keel.porosity), 1.0, 3),
+            pm(&rel(&|g| g.generation.steps as f64), 100.0, 0),
+        );
     }
     crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
 }
