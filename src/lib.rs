@@ -25,6 +25,7 @@ pub mod experiment;
 pub mod extremes;
 pub mod geometry;
 pub mod output;
+pub mod progress;
 pub mod punch;
 pub mod report;
 pub mod run;

@@ -4,9 +4,13 @@ use clap::{Parser, Subcommand};
 use keelsim::experiment::{self, ExperimentRecord, Plan};
 use keelsim::punch::Control;
 use keelsim::scenario::{Scenario, DEFAULT_SCENARIO_NAME};
+use keelsim::sweep::slurm::INTERRUPTED_EXIT;
+use keelsim::sweep::Stage;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
 use std::sync::atomic::Ordering;
+use std::sync::Arc;
 use std::time::Duration;
 
 #[derive(Parser)]
@@ -19,6 +23,10 @@ struct Cli {
     /// Worker threads (0: one per core; at most 1024). Results do not depend on it.
     #[arg(long, global = true, default_value_t = 0, value_parser = thread_count)]
     threads: usize,
+    /// Off a terminal (a batch job's log, a pipe), a progress line at least this often, in
+    /// seconds (and at whole percents; 0: at every step of the progress).
+    #[arg(long, global = true, default_value_t = 60.0, value_parser = seconds)]
+    progress_every_s: f64,
     #[command(subcommand)]
     command: Command,
 }
@@ -91,6 +99,36 @@ enum Command {
         /// report still cover every finished case.
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
+        /// What to run: the generations and the punches, only the generations, or only the
+        /// punches (of rubbles generated before).
+        #[arg(long, value_enum, default_value_t = Stage::All)]
+        stage: Stage,
+        /// Print the work of --stage, one --only entry per line in a fixed order (task N of
+        /// a job array runs line N: RUBBLE for the generate stage, RUBBLE/VARIANT/MU/ENGINE
+        /// otherwise), and run nothing.
+        #[arg(long, conflicts_with_all = ["report_only", "slurm"])]
+        list: bool,
+        /// Write SLURM batch scripts of this ensemble into DIR (a generation array, a punch
+        /// array that waits for it, a report job, and submit.sh that submits all three), and
+        /// run nothing.
+        #[arg(long, value_name = "DIR", conflicts_with = "report_only")]
+        slurm: Option<PathBuf>,
+        /// --slurm: the partition of the jobs.
+        #[arg(long, requires = "slurm")]
+        partition: Option<String>,
+        /// --slurm: the time limit of each task (SLURM's forms, e.g. 02:00:00); two minutes
+        /// before it, the task saves its state and is requeued to go on.
+        #[arg(long, requires = "slurm")]
+        time: Option<String>,
+        /// --slurm: the account the jobs are charged to.
+        #[arg(long, requires = "slurm")]
+        account: Option<String>,
+        /// --slurm: cores of each task, passed to --threads.
+        #[arg(long, requires = "slurm", default_value_t = 2, value_parser = at_least_one::<usize>)]
+        cpus_per_task: usize,
+        /// --slurm: a further #SBATCH option, as written (e.g. --sbatch=--mem=8G); repeatable.
+        #[arg(long, requires = "slurm", allow_hyphen_values = true)]
+        sbatch: Vec<String>,
         #[arg(long)]
         quiet: bool,
     },
@@ -139,12 +177,38 @@ fn main() -> ExitCode {
         eprintln!("keelsim: cannot start {} threads: {e}", cli.threads);
         return ExitCode::FAILURE;
     }
-    match run(cli.command) {
+    let signals = Signals {
+        interrupt: Arc::new(AtomicBool::new(false)),
+        progress_every: Duration::from_secs_f64(cli.progress_every_s),
+    };
+    match run(cli.command, &signals) {
         Ok(()) => ExitCode::SUCCESS,
+        // Stopped by a signal with its state saved: the message says how to go on, and the
+        // status tells a batch script to requeue (`sweep::slurm`).
+        Err(e) if signals.interrupt.load(Ordering::SeqCst) => {
+            eprintln!("keelsim: {e}");
+            ExitCode::from(INTERRUPTED_EXIT)
+        }
         Err(e) => {
             eprintln!("keelsim: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// What the long phases share with `main`: the flag a signal sets, and how often progress
+/// lines come off a terminal.
+struct Signals {
+    interrupt: Arc<AtomicBool>,
+    progress_every: Duration,
+}
+
+/// `--progress-every-s`: a finite number of seconds ≥ 0.
+fn seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if (0.0..1e9).contains(&x) => Ok(x),
+        Ok(x) => Err(format!("{x}: allowed are 0 to 1e9 seconds")),
+        Err(e) => Err(format!("{s:?} is not a number ({e})")),
     }
 }
 
@@ -176,23 +240,36 @@ where
     }
 }
 
+/// Signals this close together are one request to stop (see `control`).
+const SAME_SIGNAL: Duration = Duration::from_secs(2);
+
 /// Checkpoint interval and the interruption flag for the long phases: Ctrl-C (SIGINT),
 /// SIGTERM (what a batch scheduler sends at a time limit or on cancel) and SIGHUP all
 /// checkpoint the phase in progress, which `keelsim resume` continues.
-fn control(quiet: bool) -> Control {
+fn control(quiet: bool, signals: &Signals) -> Control {
     let ctl = Control {
         progress: !quiet,
+        progress_every: signals.progress_every,
         checkpoint_every: Duration::from_secs(120),
-        ..Control::default()
+        interrupt: signals.interrupt.clone(),
     };
     let flag = ctl.interrupt.clone();
+    let first: std::sync::Mutex<Option<std::time::Instant>> = std::sync::Mutex::new(None);
     let _ = ctrlc::set_handler(move || {
-        if flag.swap(true, Ordering::SeqCst) {
+        let mut first = first.lock().unwrap_or_else(|e| e.into_inner());
+        // A second signal quits at once, unless it comes within `SAME_SIGNAL` of the first:
+        // a batch system's cancel reaches keelsim and its batch shell, which passes it on.
+        if first.is_some_and(|t| t.elapsed() >= SAME_SIGNAL) {
             std::process::exit(130);
         }
-        eprintln!(
-            "\nkeelsim: interrupt or termination signal received: saving a checkpoint (a second one quits at once)"
-        );
+        if first.is_none() {
+            *first = Some(std::time::Instant::now());
+            flag.store(true, Ordering::SeqCst);
+            eprintln!(
+                "\nkeelsim: interrupt or termination signal received: saving a checkpoint (another one, {} s or more later, quits at once)",
+                SAME_SIGNAL.as_secs()
+            );
+        }
     });
     ctl
 }
@@ -251,7 +328,7 @@ fn read_text(f: &std::path::Path) -> anyhow::Result<String> {
     std::fs::read_to_string(f).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", f.display()))
 }
 
-fn run(cmd: Command) -> anyhow::Result<()> {
+fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
     match cmd {
         Command::Generate { file, out, quiet } => {
             let text = read_text(&file)?;
@@ -260,7 +337,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                 &file.display().to_string(),
                 Plan::Generate,
                 &out,
-                &control(quiet),
+                &control(quiet, signals),
             )?;
             report(&rec, &out)
         }
@@ -277,7 +354,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                 Engine::Native => Plan::Punch { rubble, friction },
                 Engine::Rapier => Plan::Crosscheck { rubble, friction },
             };
-            let rec = experiment::start(&text, &file.display().to_string(), plan, &out, &control(quiet))?;
+            let rec = experiment::start(&text, &file.display().to_string(), plan, &out, &control(quiet, signals))?;
             report(&rec, &out)
         }
         Command::Sweep {
@@ -285,11 +362,48 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             report_only,
             jobs,
             only,
+            stage,
+            list,
+            slurm,
+            partition,
+            time,
+            account,
+            cpus_per_task,
+            sbatch,
             quiet,
         } => {
-            let done = keelsim::sweep::run(&manifest, &control(quiet), !report_only, jobs, &only)
+            if list {
+                for line in keelsim::sweep::list(&manifest, stage).map_err(|e| anyhow::anyhow!(e))? {
+                    println!("{line}");
+                }
+                return Ok(());
+            }
+            if let Some(dir) = slurm {
+                let options = keelsim::sweep::slurm::Options {
+                    partition,
+                    time,
+                    account,
+                    cpus_per_task,
+                    extra: sbatch,
+                };
+                let exe = std::env::current_exe()?;
+                let w =
+                    keelsim::sweep::slurm::write(&manifest, &dir, &exe, &options).map_err(|e| anyhow::anyhow!(e))?;
+                eprintln!(
+                    "keelsim sweep: wrote the SLURM scripts of {} generations and {} punches into {}; submit them with: sh {}",
+                    w.generations,
+                    w.punches,
+                    w.dir.display(),
+                    w.dir.join("submit.sh").display()
+                );
+                return Ok(());
+            }
+            let done = keelsim::sweep::run_stage(&manifest, &control(quiet, signals), !report_only, jobs, &only, stage)
                 .map_err(|e| anyhow::anyhow!(e))?;
-            eprintln!("keelsim sweep: {} cases finished", done.len());
+            match stage {
+                Stage::Generate => eprintln!("keelsim sweep: the generate stage is done"),
+                _ => eprintln!("keelsim sweep: {} cases finished", done.len()),
+            }
             Ok(())
         }
         Command::Stability { out } => {
@@ -324,7 +438,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Resume { dir, quiet } => {
-            let rec = experiment::resume(&dir, &control(quiet))?;
+            let rec = experiment::resume(&dir, &control(quiet, signals))?;
             report(&rec, &dir)
         }
         Command::Run {
@@ -351,7 +465,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                 } else {
                     Plan::Generate
                 };
-                let rec = experiment::start(&text, &name, plan, &out, &control(quiet))?;
+                let rec = experiment::start(&text, &name, plan, &out, &control(quiet, signals))?;
                 return report(&rec, &out);
             }
             if steps.is_some() || duration.is_some() {
@@ -377,7 +491,7 @@ fn run(cmd: Command) -> anyhow::Result<()> {
                 settings.steps,
                 out.display()
             );
-            let outcome = keelsim::run::run(&mut world, &settings, &out, !quiet)?;
+            let outcome = keelsim::run::run(&mut world, &settings, &out, (!quiet).then_some(signals.progress_every))?;
             eprintln!(
                 "keelsim: done: {} steps in {:.2} s wall ({:.3} ms/step), {} records, {} VTK snapshots, {} neighbour-list rebuilds",
                 outcome.steps,

@@ -5,10 +5,10 @@
 use crate::checkpoint::{self, SavedState};
 use crate::dynamics::Numerics;
 use crate::output::write_vtk_mesh;
+use crate::progress::Progress;
 use crate::scene::drag::WaterDrag;
 use crate::scene::{Boundary, BoundaryKind};
 use crate::world::{Instability, World};
-use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::fs::OpenOptions;
@@ -163,7 +163,10 @@ pub struct Control {
     pub interrupt: Arc<AtomicBool>,
     /// Wall time between checkpoints.
     pub checkpoint_every: Duration,
+    /// A bar on a terminal, else progress lines (`progress::Progress`).
     pub progress: bool,
+    /// Off a terminal, a progress line at least this often.
+    pub progress_every: Duration,
 }
 
 impl Default for Control {
@@ -172,6 +175,7 @@ impl Default for Control {
             interrupt: Arc::new(AtomicBool::new(false)),
             checkpoint_every: Duration::from_secs(300),
             progress: false,
+            progress_every: Duration::from_secs(60),
         }
     }
 }
@@ -274,7 +278,7 @@ fn checkpoint_or_stop(
     progress: impl FnOnce() -> PhaseProgress,
     ctl: &Control,
     last: &mut Instant,
-    pb: &ProgressBar,
+    pb: &Progress,
 ) -> Result<(), PhaseError> {
     let stop = ctl.interrupt.load(Ordering::Relaxed);
     if !stop && last.elapsed() < ctl.checkpoint_every {
@@ -304,18 +308,15 @@ fn checkpoint(w: &World, dir: &Path, progress: &PhaseProgress) -> Result<PathBuf
         .map_err(PhaseError::Io)
 }
 
-/// A progress bar over `len` units named `unit`, with elapsed time and ETA.
-fn bar(show: bool, len: u64, unit: &str, what: &str) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let b = ProgressBar::new(len);
-    let template = format!(
-        "{{prefix}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed_precise}} elapsed, ETA {{eta_precise}} {{msg}}"
-    );
-    b.set_style(ProgressStyle::with_template(&template).unwrap().progress_chars("=> "));
-    b.set_prefix(what.to_string());
-    b
+/// The progress of phase `what` of run folder `dir` over `len` units named `unit`.
+fn bar(ctl: &Control, len: u64, unit: &str, what: &str, dir: &Path) -> Progress {
+    Progress::new(
+        ctl.progress,
+        ctl.progress_every,
+        len,
+        unit,
+        &format!("{what} ({})", dir.display()),
+    )
 }
 
 /// One row of `generation.csv` (time, rms speed, kinetic energy, sheet and indenter forces);
@@ -405,10 +406,11 @@ pub fn generate(
     // Generation ends when the rubble has settled; the bar runs to the latest end
     // (max_duration), so its ETA is an upper bound.
     let pb = bar(
-        ctl.progress,
+        ctl,
         (g.max_duration * 10.0).round() as u64,
         "ds (at most)",
         "generation",
+        dir,
     );
     let mut last_ckpt = Instant::now();
     let mut settled = false;
@@ -446,7 +448,7 @@ pub fn generate(
             });
         }
     }
-    pb.finish_and_clear();
+    pb.finish();
     if w.numerics != punch_numerics {
         // Back to the scenario's numerics, and let the contacts take its penalty (drag on).
         w.set_numerics(punch_numerics)
@@ -646,7 +648,7 @@ pub fn punch<E: PunchEngine>(
     )?;
     let mut acc = resume.and_then(|r| r.punch.clone()).unwrap_or_default();
     let n_records = (p.delta_max / p.record_interval).round() as usize;
-    let pb = bar(ctl.progress, (p.delta_max * 1000.0).round() as u64, "mm", "punch");
+    let pb = bar(ctl, (p.delta_max * 1000.0).round() as u64, "mm", "punch", dir);
     let mut last_ckpt = Instant::now();
     let step0 = e.scene().step_count;
     if resume.is_none() {
@@ -735,7 +737,7 @@ pub fn punch<E: PunchEngine>(
             });
         }
     }
-    pb.finish_and_clear();
+    pb.finish();
     csv.flush().map_err(io)?;
     let w = e.scene();
     let series: Vec<String> = acc

@@ -1,9 +1,9 @@
 //! Driving a world through a run: the step loop with its records, snapshots and progress.
 
 use crate::output::Recorder;
+use crate::progress::Progress;
 use crate::scenario::RunSettings;
 use crate::world::{Instability, World};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -27,29 +27,23 @@ pub enum RunError {
 
 /// Runs `settings.steps` steps, writing CSV records every `output_every` steps (and at the
 /// first and last step) and VTK snapshots every `vtk_every` steps (first and last always).
-/// Files are flushed after each record, so a run that stops keeps what it wrote.
+/// Files are flushed after each record, so a run that stops keeps what it wrote. With
+/// `progress_every`, progress is shown (off a terminal, a line at least that often).
 pub fn run(
     world: &mut World,
     settings: &RunSettings,
     out_dir: &Path,
-    show_progress: bool,
+    progress_every: Option<Duration>,
 ) -> Result<RunOutcome, RunError> {
     let mut rec = Recorder::create(out_dir)?;
     let start = Instant::now();
-    let bar = if show_progress && settings.steps > 0 {
-        let b = ProgressBar::new(settings.steps);
-        b.set_style(
-            ProgressStyle::with_template(
-                "{msg} [{bar:40}] {pos}/{len} steps, {elapsed_precise} elapsed, ETA {eta_precise}",
-            )
-            .unwrap()
-            .progress_chars("=> "),
-        );
-        b.set_message(settings.name.clone());
-        b
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = Progress::new(
+        progress_every.is_some() && settings.steps > 0,
+        progress_every.unwrap_or_default(),
+        settings.steps,
+        "steps",
+        &format!("run {} ({})", settings.name, out_dir.display()),
+    );
     let mut records = 0;
     let mut vtk = Vec::new();
     rec.record(world)?;
@@ -78,7 +72,7 @@ pub fn run(
             bar.set_position(s);
         }
     }
-    bar.finish_and_clear();
+    bar.finish();
     Ok(RunOutcome {
         steps: settings.steps,
         records,

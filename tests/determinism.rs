@@ -38,7 +38,7 @@ fn run_with_threads(threads: usize, parallelism: Parallelism, dir: &Path) -> Vec
         let sc = Scenario::parse(DENSE, "dense").unwrap();
         let (mut world, settings) = sc.build("dense").unwrap();
         world.parallelism = parallelism;
-        keelsim::run::run(&mut world, &settings, dir, false).unwrap();
+        keelsim::run::run(&mut world, &settings, dir, None).unwrap();
         assert!(
             world.stats.active_element_pairs > 0,
             "the scene must be dense: blocks in contact"

@@ -273,7 +273,7 @@ fn an_instability_at_a_bad_start_blames_the_start_not_the_time_step() {
         w.warnings
     );
     let dir = std::env::temp_dir().join(format!("keelsim_overlap_{}", std::process::id()));
-    let e = keelsim::run::run(&mut w, &settings, &dir, false)
+    let e = keelsim::run::run(&mut w, &settings, &dir, None)
         .unwrap_err()
         .to_string();
     let _ = std::fs::remove_dir_all(&dir);
@@ -293,7 +293,7 @@ fn blocks_touching_inside_the_pool_raise_no_placement_warning_and_a_block_outsid
 }
 
 #[test]
-fn a_termination_signal_checkpoints_the_run_like_ctrl_c() {
+fn a_termination_signal_checkpoints_the_run_like_ctrl_c_even_if_repeated() {
     let dir = std::env::temp_dir().join(format!("keelsim_sigterm_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let child = Command::new(env!("CARGO_BIN_EXE_keelsim"))
@@ -315,15 +315,61 @@ fn a_termination_signal_checkpoints_the_run_like_ctrl_c() {
         assert!(t0.elapsed().as_secs() < 60, "the generation did not start");
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
-    let kill = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    // Twice, a moment apart: a batch system's cancel reaches keelsim and its batch shell,
+    // which passes it on; the two are one request to stop.
+    for _ in 0..2 {
+        let kill = Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(kill.success());
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    // 75 (EX_TEMPFAIL): stopped with the state saved, as a batch script requeues on.
+    assert_eq!(out.status.code(), Some(75), "{err}");
     assert!(err.contains("keelsim resume"), "says how to go on: {err}");
     assert!(keelsim::checkpoint::exists(&dir.join("checkpoint.json")), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Off a terminal (a batch job's log), progress comes as lines: with `--progress-every-s 0`
+/// one at each millimetre of the punch, in order, and a last line when the phase ends; with
+/// the default period a short run logs only that last line.
+#[test]
+fn off_a_terminal_progress_comes_as_lines_at_a_steady_interval() {
+    let dir = std::env::temp_dir().join(format!("keelsim_progress_{}", std::process::id()));
+    let run = |extra: &[&str]| {
+        let _ = std::fs::remove_dir_all(&dir);
+        let out = Command::new(env!("CARGO_BIN_EXE_keelsim"))
+            .args(extra)
+            .args(["run", "tests/data/tiny_sweep.toml", "--out", &dir.display().to_string()])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(out.status.success(), "{err}");
+        err.lines()
+            .filter(|l| l.starts_with("keelsim punch ("))
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
+    let lines = run(&["--progress-every-s", "0"]);
+    let mm: Vec<u64> = lines
+        .iter()
+        .map(|l| {
+            let at = l.split("): ").nth(1).unwrap().trim_start_matches("ended at ");
+            at.split('/').next().unwrap().parse().unwrap()
+        })
+        .collect();
+    assert!(mm.len() >= 30 && mm.windows(2).all(|w| w[0] <= w[1]), "{lines:?}");
+    assert!(
+        lines.last().unwrap().contains("ended at 30/30 mm (100 %), F = "),
+        "{lines:?}"
+    );
+    let lines = run(&[]);
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    assert!(lines[0].contains("ended at 30/30 mm"), "{lines:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }

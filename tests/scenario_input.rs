@@ -27,7 +27,7 @@ fn a_good_scenario_builds_and_runs_zero_steps() {
     let (mut w, settings) = sc.build("good.toml").unwrap();
     assert_eq!(settings.steps, 0);
     let dir = std::env::temp_dir().join(format!("keelsim_zero_{}", std::process::id()));
-    let out = keelsim::run::run(&mut w, &settings, &dir, false).unwrap();
+    let out = keelsim::run::run(&mut w, &settings, &dir, None).unwrap();
     assert_eq!(out.records, 1);
     let csv = std::fs::read_to_string(dir.join("blocks.csv")).unwrap();
     assert_eq!(csv.lines().count(), 2, "header and the initial state");
@@ -135,7 +135,7 @@ position_m = [0.0, 0.195, 0.0]
     let (mut w, settings) = sc.build("unstable.toml").unwrap();
     assert!(!w.warnings.is_empty());
     let dir = std::env::temp_dir().join(format!("keelsim_unstable_{}", std::process::id()));
-    let e = keelsim::run::run(&mut w, &settings, &dir, false)
+    let e = keelsim::run::run(&mut w, &settings, &dir, None)
         .unwrap_err()
         .to_string();
     assert!(

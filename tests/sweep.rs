@@ -5,6 +5,10 @@
 mod common;
 
 use common::TINY_SWEEP;
+
+/// The tiny Table 2 ensemble (two rubbles, μ 0.1 and 0.3, an as-saved variant), also run on a
+/// SLURM cluster by tests/slurm/run.sh.
+const T2_MANIFEST: &str = include_str!("data/t2.toml");
 use keelsim::punch::Control;
 
 /// A fresh folder holding the tiny scenario (as `tiny.toml`) and the manifest `text` (as
@@ -82,28 +86,7 @@ scenario = "tiny.toml"
 /// report gives each μ its mean over two runs with a finite confidence interval.
 #[test]
 fn table2_sweep_reports_means_over_a_tiny_ensemble() {
-    let (dir, manifest) = sweep_folder(
-        "t2",
-        r#"
-name = "t2"
-report = "table2"
-frictions = [0.1, 0.3]
-[[rubbles]]
-name = "a"
-scenario = "tiny.toml"
-[[rubbles]]
-name = "b"
-scenario = "tiny.toml"
-overrides = { rubble = { seed = 6 } }
-[[variants]]
-name = "base"
-[[variants]]
-name = "as_saved"
-frictions = [0.1]
-rubbles = ["a"]
-overrides = { punch = { settle_at_lower_friction = false } }
-"#,
-    );
+    let (dir, manifest) = sweep_folder("t2", T2_MANIFEST);
     // In pieces: first one case of rubble "a", then the rest of "a" ("b" is not even
     // generated), then everything.
     let sweep_only = |only: &str| keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[only.to_string()]);
@@ -123,7 +106,7 @@ overrides = { punch = { settle_at_lower_friction = false } }
     // An entry that selects nothing lists the rubble's cases, in the syntax it takes.
     let none = sweep_only("b/as_saved").unwrap_err();
     assert!(
-        none.contains("selects no case") && none.contains("b/base/0.1, b/base/0.3"),
+        none.contains("selects no case") && none.contains("b/base/0.1/native, b/base/0.3/native"),
         "{none}"
     );
     let bad_mu = sweep_only("a/base/low").unwrap_err();
@@ -403,6 +386,85 @@ fn a_case_another_sweep_runs_is_skipped_and_a_stale_lock_taken_over() {
     lock(&case, gone);
     assert_eq!(sweep().unwrap().len(), 1);
     assert!(!case.join(CASE_LOCK).exists(), "the case's lock is released");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// On a file system shared by the nodes of a cluster, a lock written on another host cannot
+/// be judged by its process id: it is held while its holder renews it, whatever process runs
+/// here under that number, and taken over (saying so) only once its lease has run out.
+#[test]
+fn a_lock_of_another_host_is_held_until_its_lease_runs_out() {
+    use keelsim::sweep::{lock::LEASE_S, CASE_LOCK};
+    let (dir, manifest) = sweep_folder("lh", &one_rubble_manifest("lh", "none", "", ""));
+    let sweep = || keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]);
+    let case = dir.join("runs/a/native-base-mu0p30");
+    std::fs::create_dir_all(&case).unwrap();
+    let path = case.join(CASE_LOCK);
+    // A process number that runs on this host: this test's own.
+    let text = format!(
+        "host = \"another-node\"\npid = {}\nstarted_unix_s = 1\n",
+        std::process::id()
+    );
+    std::fs::write(&path, &text).unwrap();
+    assert!(
+        sweep().unwrap().is_empty(),
+        "a renewed lock of another host was taken over"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&path).unwrap(),
+        text,
+        "the lock is left as it was"
+    );
+    let expired = std::time::SystemTime::now() - std::time::Duration::from_secs(LEASE_S + 60);
+    std::fs::File::options()
+        .write(true)
+        .open(&path)
+        .unwrap()
+        .set_modified(expired)
+        .unwrap();
+    assert_eq!(sweep().unwrap().len(), 1);
+    assert!(!path.exists(), "the case's lock is released");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A job array runs line N of `--list` as task N: the lines name every case once, in the
+/// manifest's order, in the form `--only` takes; the generate stage makes only rubbles, and
+/// the punch stage refuses to generate one.
+#[test]
+fn the_list_names_each_case_once_and_the_stages_split_the_work() {
+    use keelsim::sweep::{list, run_stage, Stage};
+    let (dir, manifest) = sweep_folder("st", T2_MANIFEST);
+    let cases = list(&manifest, Stage::Punch).unwrap();
+    assert_eq!(
+        cases,
+        [
+            "a/base/0.1/native",
+            "a/base/0.3/native",
+            "a/as_saved/0.1/native",
+            "b/base/0.1/native",
+            "b/base/0.3/native"
+        ]
+    );
+    assert_eq!(list(&manifest, Stage::Generate).unwrap(), ["a", "b"]);
+    let ctl = Control::default();
+    let only = |o: &str| vec![o.to_string()];
+    let e = run_stage(&manifest, &ctl, true, 1, &only(&cases[1]), Stage::Punch).unwrap_err();
+    assert!(
+        e.contains("not generated yet") && e.contains("--stage generate --only a"),
+        "{e}"
+    );
+    assert!(run_stage(&manifest, &ctl, true, 1, &only("a"), Stage::Generate)
+        .unwrap()
+        .is_empty());
+    assert!(keelsim::checkpoint::exists(&dir.join("runs/a/generate/rubble.json")));
+    assert!(!dir.join("runs/a/native-base-mu0p30").exists() && !dir.join("runs/b").exists());
+    let done = run_stage(&manifest, &ctl, true, 1, &only(&cases[1]), Stage::Punch).unwrap();
+    assert_eq!(
+        done.iter().map(|f| f.case.selection()).collect::<Vec<_>>(),
+        [cases[1].clone()]
+    );
+    let e = run_stage(&manifest, &ctl, true, 1, &only("a/base/0.3/bullet"), Stage::Punch).unwrap_err();
+    assert!(e.contains("engine \"bullet\""), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -32,10 +32,16 @@
 //! ```
 //! Run folders: `<manifest dir>/runs/<rubble>/generate` and
 //! `<manifest dir>/runs/<rubble>/<engine>-<variant>-mu<μ>`.
+//!
+//! On a cluster the work splits in two [`Stage`]s, generations then punches, each a list of
+//! `--only` entries ([`list`]) that a job array runs one per task ([`slurm`]); the folders
+//! are held by [`lock`]s that are safe across the nodes of a shared file system.
 
 pub mod crosscheck_report;
+pub mod lock;
 pub mod rubbles_report;
 pub mod sensitivity_report;
+pub mod slurm;
 pub mod table2_report;
 pub mod tradeoff_report;
 
@@ -43,6 +49,8 @@ use crate::checkpoint;
 use crate::experiment::{self, Plan};
 use crate::punch::Control;
 use crate::report::Summary;
+use lock::Lease;
+pub use lock::CASE_LOCK;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -299,55 +307,11 @@ fn say(msg: &str) {
     eprintln!("keelsim sweep: {msg}");
 }
 
-/// File in a case folder while a sweep runs that case: the process id of that sweep.
-pub const CASE_LOCK: &str = "sweep.lock";
-
-/// A case folder taken by this process (`CaseLock::take`); the lock file goes when it drops
-/// (at the end of the case, however it ended).
-#[derive(Debug)]
-pub struct CaseLock(PathBuf);
-
-impl CaseLock {
-    /// Takes case folder `dir` for this process, or returns `Ok(Err(message))` naming the
-    /// live process that holds it (`Err` is an I/O failure). A lock left by a process that no longer runs (killed
-    /// without a chance to remove it) is taken over; where the system cannot tell whether a
-    /// process runs (no `/proc`), a lock is taken as held, and the message names its file.
-    pub fn take(dir: &Path) -> Result<Result<CaseLock, String>, String> {
-        let path = dir.join(CASE_LOCK);
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut f) => {
-                    use std::io::Write;
-                    writeln!(f, "{}", std::process::id()).map_err(|e| format!("{}: {e}", path.display()))?;
-                    return Ok(Ok(CaseLock(path)));
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
-                    let holder = holder.trim();
-                    let gone = Path::new("/proc/self").exists()
-                        && holder
-                            .parse::<u32>()
-                            .is_ok_and(|pid| !Path::new("/proc").join(pid.to_string()).exists());
-                    if !gone {
-                        return Ok(Err(format!(
-                            "another sweep (process {holder}) is running it; if none is, remove {}",
-                            path.display()
-                        )));
-                    }
-                    std::fs::remove_file(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-                }
-                Err(e) => return Err(format!("{}: {e}", path.display())),
-            }
-        }
-        Err(format!("{}: could not be taken", path.display()))
-    }
-}
-
-impl Drop for CaseLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
+/// Takes case folder `dir` (a punch, or a rubble's generation) for this process: its lock
+/// [`CASE_LOCK`], or `Ok(Err(message))` naming the sweep that holds it.
+fn take_case(dir: &Path) -> Result<Result<Lease, String>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    Lease::take(&dir.join(CASE_LOCK), say)
 }
 
 /// File in `<case>/settle/` naming the case folder whose re-settled rubble was copied there
@@ -427,8 +391,15 @@ fn reuse_settle(c: &Case, text: &str, source: &Path, cases: &[Case]) -> Result<O
     Ok(None)
 }
 
-/// The saved rubble of entry `r`: the given one, or one generated (once) in its run folder.
-fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result<(PathBuf, String), String> {
+/// The saved rubble of entry `r`: the given one, or one generated (once) in its run folder
+/// (with `stage` [`Stage::Punch`], one that the generate stage must have made).
+fn rubble_of(
+    r: &RubbleEntry,
+    base: &Path,
+    root: &Path,
+    ctl: &Control,
+    stage: Stage,
+) -> Result<(PathBuf, String), String> {
     let scen = base.join(&r.scenario);
     let raw = std::fs::read_to_string(&scen).map_err(|e| format!("{}: cannot read: {e}", scen.display()))?;
     let empty = toml::Table::new();
@@ -445,7 +416,15 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
     if checkpoint::exists(&path) {
         return Ok((path, text));
     }
-    let _lock = CaseLock::take(&dir)?.map_err(|held| {
+    if stage == Stage::Punch {
+        return Err(format!(
+            "{}: the rubble is not generated yet ({} is missing): run the generate stage first (keelsim sweep MANIFEST --stage generate --only {})",
+            r.name,
+            path.display(),
+            r.name
+        ));
+    }
+    let _lock = take_case(&dir)?.map_err(|held| {
         format!(
             "{}: the generation in {}: {held}; run this sweep again when it has finished",
             r.name,
@@ -473,14 +452,58 @@ fn rubble_of(r: &RubbleEntry, base: &Path, root: &Path, ctl: &Control) -> Result
     Ok((path, text))
 }
 
-/// One `--only` entry: `RUBBLE`, `RUBBLE/VARIANT` or `RUBBLE/VARIANT/MU`. A long ensemble
-/// runs in pieces by rubble; a finer selection lets two processes share one rubble's cases
-/// (each case is one folder, so two sweeps must not pick the same one).
+/// One `--only` entry: `RUBBLE`, `RUBBLE/VARIANT`, `RUBBLE/VARIANT/MU` or
+/// `RUBBLE/VARIANT/MU/ENGINE` (one case: the form `--list` prints). A long ensemble runs in
+/// pieces by rubble; a finer selection lets two processes (or the tasks of a cluster's job
+/// array) share one rubble's cases (each case is one folder, so two sweeps must not pick the
+/// same one).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Selection {
     pub rubble: String,
     pub variant: Option<String>,
     pub friction: Option<f64>,
+    pub engine: Option<String>,
+}
+
+/// What part of an ensemble a sweep runs (`--stage`): on a cluster the rubbles are generated
+/// by one job array and punched by another that waits for it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Stage {
+    /// The generations the cases need, then the punches.
+    All,
+    /// Only the generations of the rubbles the selected cases need.
+    Generate,
+    /// Only punches: their rubbles must have been generated (an error names any missing).
+    Punch,
+}
+
+impl Case {
+    /// The `--only` entry that selects this case alone: `RUBBLE/VARIANT/MU/ENGINE`.
+    pub fn selection(&self) -> String {
+        format!("{}/{}/{}/{}", self.rubble, self.variant, self.friction, self.engine)
+    }
+}
+
+/// The work of `stage` in a stable order, one `--only` entry per line (`keelsim sweep
+/// MANIFEST --list`), so that task N of a job array runs line N: for [`Stage::Generate`]
+/// the rubbles to generate (`RUBBLE`: those of the manifest's cases, or every rubble of a
+/// generations-only manifest, without a saved `rubble`); otherwise every case
+/// (`RUBBLE/VARIANT/MU/ENGINE`). The list does not depend on what is finished.
+pub fn list(manifest_path: &Path, stage: Stage) -> Result<Vec<String>, String> {
+    let m = Manifest::load(manifest_path)?;
+    let root = manifest_path.parent().unwrap_or(Path::new("."));
+    let cases = m.cases(root);
+    Ok(match stage {
+        Stage::Generate => m
+            .rubbles
+            .iter()
+            .filter(|r| r.rubble.is_none())
+            .filter(|r| m.report == "rubbles" || cases.iter().any(|c| c.rubble == r.name))
+            .map(|r| r.name.clone())
+            .collect(),
+        Stage::All | Stage::Punch if m.report == "rubbles" => Vec::new(),
+        Stage::All | Stage::Punch => cases.iter().map(Case::selection).collect(),
+    })
 }
 
 impl Selection {
@@ -508,9 +531,16 @@ impl Selection {
                 )
             })?),
         };
+        let engine = parts.next().map(str::to_string);
+        if let Some(e) = engine.as_ref().filter(|e| *e != "native" && *e != "rapier") {
+            return Err(format!(
+                "{}: engine \"{e}\": allowed are \"native\" and \"rapier\"",
+                at()
+            ));
+        }
         if parts.next().is_some() {
             return Err(format!(
-                "{}: allowed are RUBBLE, RUBBLE/VARIANT and RUBBLE/VARIANT/MU",
+                "{}: allowed are RUBBLE, RUBBLE/VARIANT, RUBBLE/VARIANT/MU and RUBBLE/VARIANT/MU/ENGINE",
                 at()
             ));
         }
@@ -524,12 +554,13 @@ impl Selection {
             rubble,
             variant,
             friction,
+            engine,
         };
         if m.report != "rubbles" && !cases.iter().any(|c| s.selects(c)) {
             let of_rubble: Vec<String> = cases
                 .iter()
                 .filter(|c| c.rubble == s.rubble)
-                .map(|c| format!("{}/{}/{}", c.rubble, c.variant, c.friction))
+                .map(Case::selection)
                 .collect();
             return Err(format!(
                 "{}: selects no case; rubble {}'s cases are {}",
@@ -546,6 +577,7 @@ impl Selection {
         c.rubble == self.rubble
             && self.variant.as_ref().is_none_or(|v| *v == c.variant)
             && self.friction.is_none_or(|mu| mu == c.friction)
+            && self.engine.as_ref().is_none_or(|e| *e == c.engine)
     }
 }
 
@@ -566,6 +598,19 @@ pub fn run(
     jobs: usize,
     only: &[String],
 ) -> Result<Vec<Finished>, String> {
+    run_stage(manifest_path, ctl, run_missing, jobs, only, Stage::All)
+}
+
+/// [`run`] of one [`Stage`]: `Generate` makes the rubbles the selected missing cases need and
+/// stops (no table, no report); `Punch` runs the cases on rubbles generated before.
+pub fn run_stage(
+    manifest_path: &Path,
+    ctl: &Control,
+    run_missing: bool,
+    jobs: usize,
+    only: &[String],
+    stage: Stage,
+) -> Result<Vec<Finished>, String> {
     let m = Manifest::load(manifest_path)?;
     let base = manifest_path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let root = base.clone();
@@ -575,6 +620,10 @@ pub fn run(
         .iter()
         .map(|o| Selection::parse(o, &m, &cases, manifest_path))
         .collect::<Result<Vec<_>, _>>()?;
+    if m.report == "rubbles" && stage == Stage::Punch {
+        say(&format!("{}: a generations-only manifest has no punches", m.name));
+        return Ok(Vec::new());
+    }
     if m.report == "rubbles" {
         let rubbles: Vec<String> = only.iter().map(|s| s.rubble.clone()).collect();
         let done = rubbles_report::run(&m, &base, ctl, run_missing, &rubbles, &command)?;
@@ -588,16 +637,6 @@ pub fn run(
     }
     say(&format!("{}: {} cases", m.name, cases.len()));
     let variants = m.variants();
-    let write_all = |finished: &[Finished]| -> Result<(), String> {
-        write_results(&root.join(format!("{}_results.csv", m.name)), finished)?;
-        match m.report.as_str() {
-            "crosscheck" => crosscheck_report::write(&root, &m, finished, &command),
-            "table2" => table2_report::write(&root, &m, finished, &command),
-            "tradeoff" => tradeoff_report::write(&root, &m, finished, &command),
-            "sensitivity" => sensitivity_report::write(&root, &m, finished, &command),
-            _ => Ok(()),
-        }
-    };
     let read_summary = |c: &Case| -> Result<Summary, String> {
         let done = c.dir.join("summary.json");
         serde_json::from_str(&std::fs::read_to_string(&done).map_err(|e| e.to_string())?)
@@ -610,8 +649,6 @@ pub fn run(
             .expect("case of a listed rubble")
     };
 
-    // What is finished is read from the run folders each time the table is written, not
-    // kept from the start: another sweep may finish cases of the same manifest meanwhile.
     let finished_on_disk = || -> Result<Vec<Finished>, String> {
         cases
             .iter()
@@ -623,6 +660,23 @@ pub fn run(
                 })
             })
             .collect()
+    };
+    // The table and the report are written from what the run folders hold, read under the
+    // results lock: another sweep may finish cases of the same manifest meanwhile, and the
+    // last writer must list them all.
+    let write_all = || -> Result<Vec<Finished>, String> {
+        let _writing = results_lock(&root, &m)?;
+        let finished = finished_on_disk()?;
+        let finished = &finished[..];
+        write_results(&root.join(format!("{}_results.csv", m.name)), finished)?;
+        match m.report.as_str() {
+            "crosscheck" => crosscheck_report::write(&root, &m, finished, &command),
+            "table2" => table2_report::write(&root, &m, finished, &command),
+            "tradeoff" => tradeoff_report::write(&root, &m, finished, &command),
+            "sensitivity" => sensitivity_report::write(&root, &m, finished, &command),
+            _ => Ok(()),
+        }?;
+        Ok(finished.to_vec())
     };
     let missing: Vec<usize> = (0..cases.len())
         .filter(|&i| {
@@ -637,8 +691,12 @@ pub fn run(
     for &i in &missing {
         let r = rubble_entry(&cases[i]);
         if !rubbles.contains_key(&r.name) {
-            rubbles.insert(r.name.clone(), rubble_of(r, &base, &root, ctl)?);
+            rubbles.insert(r.name.clone(), rubble_of(r, &base, &root, ctl, stage)?);
         }
+    }
+    if stage == Stage::Generate {
+        say(&format!("{}: {} rubbles ready", m.name, rubbles.len()));
+        return Ok(Vec::new());
     }
     // 2. The punches, `jobs` at a time. A case that fails (an unstable variant, say) is
     // reported, the others go on, and the sweep fails at the end naming it.
@@ -667,7 +725,7 @@ pub fn run(
                 friction: Some(c.friction),
             },
         };
-        let _lock = match CaseLock::take(&c.dir)? {
+        let _lock = match take_case(&c.dir)? {
             Ok(lock) => lock,
             Err(held) => {
                 say(&format!("case {}: skipped: {held}", c.dir.display()));
@@ -726,7 +784,6 @@ pub fn run(
                 .map_err(|e| format!("{}: {e}", c.dir.display())),
         }
     };
-    let writing = std::sync::Mutex::new(());
     let next = std::sync::atomic::AtomicUsize::new(0);
     let failure: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
     std::thread::scope(|scope| {
@@ -737,10 +794,7 @@ pub fn run(
                     break;
                 }
                 let i = missing[k];
-                let result = run_case(i).and_then(|()| {
-                    let _one_writer = writing.lock().unwrap();
-                    write_all(&finished_on_disk()?)
-                });
+                let result = run_case(i).and_then(|()| write_all().map(drop));
                 if let Err(e) = result {
                     failure.lock().unwrap().get_or_insert(e);
                     // Stop the other jobs at their next checkpoint.
@@ -753,8 +807,7 @@ pub fn run(
     if let Some(e) = failure.into_inner().unwrap() {
         return Err(e);
     }
-    let finished = finished_on_disk()?;
-    write_all(&finished)?;
+    let finished = write_all()?;
     let failed = failed.into_inner().unwrap();
     if !failed.is_empty() {
         return Err(format!(
@@ -766,6 +819,12 @@ pub fn run(
         ));
     }
     Ok(finished)
+}
+
+/// The lock under which the results table and the report of manifest `m` are written, by
+/// one process at a time (`<name>.lock` beside the manifest); waits while another holds it.
+pub fn results_lock(root: &Path, m: &Manifest) -> Result<Lease, String> {
+    Lease::wait(&root.join(format!("{}.lock", m.name)), say)
 }
 
 /// Simulated duration of a punch (s).

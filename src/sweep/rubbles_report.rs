@@ -109,7 +109,7 @@ pub fn run(
     for r in &m.rubbles {
         let dir = generate_dir(base, r);
         if run_missing && (only.is_empty() || only.contains(&r.name)) && read(&dir, &r.name)?.is_none() {
-            super::rubble_of(r, base, base, ctl)?;
+            super::rubble_of(r, base, base, ctl, super::Stage::All)?;
         }
         if let Some(g) = read(&dir, &r.name)? {
             done.push(g);
@@ -120,6 +120,7 @@ pub fn run(
 }
 
 fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) -> Result<(), String> {
+    let _writing = super::results_lock(root, m)?;
     let csv_path = root.join(format!("{}_results.csv", m.name));
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([

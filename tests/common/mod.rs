@@ -54,32 +54,4 @@ pub fn buoyancy_of(v: f64) -> f64 {
 }
 
 /// 16 blocks in a 3 m pool under a 0.8 m indenter; punched 30 mm.
-pub const TINY_SWEEP: &str = r#"
-name = "tiny_crosscheck"
-[numerics]
-dt_s = 2e-4
-[pool]
-side_m = 3.0
-[sheet]
-[indenter]
-diameter_m = 0.8
-bottom_y_m = -0.05
-speed_m_s = 0.05
-acceleration_m_s2 = 0.025
-[rubble]
-seed = 5
-blocks = 16
-side_mean_m = 0.5
-side_half_range_m = 0.15
-release_fraction = 0.2
-settle_speed_m_s = 0.03
-min_duration_s = 0.5
-max_duration_s = 3.0
-[punch]
-friction = 0.3
-delta_max_m = 0.03
-field_deltas_m = [0.03]
-snapshot_interval_m = 0.0
-[rapier]
-settle_s = 0.2
-"#;
+pub const TINY_SWEEP: &str = include_str!("../data/tiny_sweep.toml");
