@@ -13,6 +13,9 @@ use nalgebra::{Point3, Vector3};
 /// Most planes a boundary solid may have (indenter: sides + bottom).
 pub const MAX_PLANES: usize = 1024;
 
+/// Solids of at most this many planes keep their per-plane work on the stack.
+const SMALL_SOLID_PLANES: usize = 64;
+
 fn integrate_positions(
     poly: &Polygon<3>,
     normal: &Vector3<f64>,
@@ -52,7 +55,17 @@ pub fn triangle_in_solid(
     let mut out = PolygonIntegrals::default();
     let g_count = (rest.len() + 1).min(MAX_PLANES);
     let plane = |g: usize| if g == 0 { first } else { &rest[g - 1] };
-    let mut dmin = [0.0f64; MAX_PLANES];
+    // The nearest-plane depths on the stack for the common solids (a half-space has one
+    // plane, the indenter its sides + 1); zeroing MAX_PLANES of them for every triangle of a
+    // block under the sheet cost more than the clipping.
+    let mut small = [0.0f64; SMALL_SOLID_PLANES];
+    let mut large = Vec::new();
+    let dmin: &mut [f64] = if g_count <= SMALL_SOLID_PLANES {
+        &mut small[..g_count]
+    } else {
+        large.resize(g_count, 0.0);
+        &mut large
+    };
     let mut u = f64::INFINITY;
     for g in 0..g_count {
         let p = plane(g);
