@@ -64,9 +64,13 @@ scenario = "tiny.toml"
     assert_eq!(table.lines().count(), 3);
     let report = std::fs::read_to_string(dir.join("tiny_sweep.md")).unwrap();
     assert!(
-        report.contains("| r1 | 16 |") && report.contains("rapier / native"),
+        report.contains("| r1 | base | 16 |") && report.contains("rapier / native"),
         "{report}"
     );
+    // The ratio of the one pair, and the failure at the last δ (30 mm) from both engines.
+    let f_ratio = rapier.summary.f_max_n.unwrap() / done[0].summary.f_max_n.unwrap();
+    assert!(report.contains(&format!("| all | 1 | {f_ratio:.3} |")), "{report}");
+    assert!(report.contains("| r1 | base | 0.3 | 30 |"), "{report}");
     assert!(dir.join("tiny_sweep_force_r1.svg").exists());
 
     // A second run reruns nothing.

@@ -1,8 +1,12 @@
 //! The cross-check report (`report = "crosscheck"`): native against rapier on the same
-//! rubbles — F_MAX and τ_δ0 side by side, the trends with μ and keel depth, the overlaid F(δ)
-//! curves, rapier's convergence in Δt and substeps, and the cost of each engine. Every number
-//! is read from the run folders of the sweep; the text around them is fixed.
+//! rubbles — F_MAX and τ_δ0 side by side in every protocol (a variant run by both engines),
+//! their ratio with its 95 % confidence interval, the trends with μ and keel depth and the
+//! rank order of the rubbles, the Table 2 means from each engine, the failure (keel bottom and
+//! α_t at the last δ), the overlaid F(δ) curves, rapier's convergence in Δt and substeps (the
+//! variants run by one engine), and the cost of each engine. Every number is read from the run
+//! folders of the sweep; the text around them is fixed.
 
+use super::table2_report::mean_sd_ci;
 use super::{percent, punch_simulated_s, relative_change, Finished, Manifest};
 use crate::svg::{self, Series};
 use std::fmt::Write as _;
@@ -50,13 +54,93 @@ fn trend(v: &[f64]) -> &'static str {
     }
 }
 
+/// A ratio's statistics as "mean ± sd [lo … hi]" (the 95 % confidence interval of the mean).
+fn ratio_stats(v: &[f64]) -> String {
+    let (m, sd, ci) = mean_sd_ci(v);
+    if v.is_empty() {
+        "–".into()
+    } else if ci.is_finite() {
+        format!("{m:.3} ± {sd:.3} [{:.3} … {:.3}]", m - ci, m + ci)
+    } else {
+        format!("{m:.3}")
+    }
+}
+
+/// The keel bottom (r, y) at δ = `delta_m` of a run (its `keel_bottom_<mm>mm.csv`).
+fn read_keel_bottom(dir: &Path, delta_m: f64) -> Vec<(f64, f64)> {
+    let file = dir.join(format!("keel_bottom_{:03}mm.csv", (delta_m * 1e3).round() as u64));
+    let Ok(mut r) = csv::Reader::from_path(file) else {
+        return Vec::new();
+    };
+    r.records()
+        .filter_map(|rec| {
+            let rec = rec.ok()?;
+            Some((rec[0].parse().ok()?, rec[2].parse().ok()?))
+        })
+        .collect()
+}
+
+/// One rubble, protocol (a variant both engines ran) and μ, punched by both engines.
+struct Pair<'a> {
+    rubble: &'a str,
+    protocol: &'a str,
+    mu: f64,
+    native: &'a Finished,
+    rapier: &'a Finished,
+}
+
+impl Pair<'_> {
+    fn f_ratio(&self) -> Option<f64> {
+        Some(self.rapier.summary.f_max_n? / self.native.summary.f_max_n?)
+    }
+    fn tau_ratio(&self) -> Option<f64> {
+        Some(self.rapier.summary.tau_delta0_pa? / self.native.summary.tau_delta0_pa?)
+    }
+}
+
 /// Writes `<root>/<name>.md` and its pictures.
 pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &str) -> Result<(), String> {
-    let base: Vec<&Finished> = rows.iter().filter(|f| f.case.variant == "base").collect();
-    let find = |rubble: &str, engine: &str, mu: f64| {
-        base.iter()
-            .find(|f| f.case.rubble == rubble && f.case.engine == engine && f.case.friction == mu)
+    let variants = m.variants();
+    // Protocols: the variants both engines run; the others are numerical variants of one engine.
+    let is_protocol = |name: &str| {
+        variants.iter().find(|v| v.name == name).is_some_and(|v| {
+            let engines = v.engines.as_ref().unwrap_or(&m.engines);
+            engines.iter().any(|e| e == "native") && engines.iter().any(|e| e == "rapier")
+        })
     };
+    let find_in = |variant: &str, rubble: &str, engine: &str, mu: f64| {
+        rows.iter().find(|f| {
+            f.case.variant == variant && f.case.rubble == rubble && f.case.engine == engine && f.case.friction == mu
+        })
+    };
+    let find = |rubble: &str, engine: &str, mu: f64| find_in("base", rubble, engine, mu);
+    let mut mus = m.frictions.clone();
+    mus.sort_by(f64::total_cmp);
+    let mut pairs = Vec::new();
+    for r in &m.rubbles {
+        for v in variants.iter().filter(|v| is_protocol(&v.name)) {
+            for &mu in &mus {
+                if let (Some(native), Some(rapier)) = (
+                    find_in(&v.name, &r.name, "native", mu),
+                    find_in(&v.name, &r.name, "rapier", mu),
+                ) {
+                    pairs.push(Pair {
+                        rubble: &r.name,
+                        protocol: &v.name,
+                        mu,
+                        native,
+                        rapier,
+                    });
+                }
+            }
+        }
+    }
+    let protocols: Vec<&str> = variants
+        .iter()
+        .map(|v| v.name.as_str())
+        .filter(|v| pairs.iter().any(|p| p.protocol == *v))
+        .collect();
+
     let mut md = String::new();
     let _ = writeln!(md, "# Cross-check: native FEM–DEM against rapier3d\n");
     let _ = writeln!(
@@ -67,7 +151,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
          masses and inertias, the same buoyancy at the centroid, the same walls, sheet and \
          indenter (frictionless) and indenter kinematics; block friction μ with rapier's Coulomb \
          model; F from the impulses the solver applied to the indenter, averaged over each 1 mm \
-         of δ like the native record, and the same analysis code.\n",
+         of δ like the native record, and the same analysis code. A rapier punch of a rubble that \
+         re-settles first starts from the rubble the native engine re-settled.\n",
         root.join("runs").display(),
         m.name
     );
@@ -76,57 +161,75 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let _ = writeln!(md, "## F_MAX and τ_δ0 from both engines\n");
     let _ = writeln!(
         md,
-        "| rubble | blocks | h_δ0 (m) | porosity | μ | F_MAX native (kN) | F_MAX rapier (kN) | rapier / native | τ_δ0 native (kPa) | τ_δ0 rapier (kPa) |"
+        "| rubble | protocol | blocks | h_δ0 (m) | porosity | μ | F_MAX native (kN) | F_MAX rapier (kN) | rapier / native | τ_δ0 native (kPa) | τ_δ0 rapier (kPa) | rapier / native |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
-    let mut ratios = Vec::new();
-    for r in &m.rubbles {
-        for &mu in &m.frictions {
-            let (n, x) = (find(&r.name, "native", mu), find(&r.name, "rapier", mu));
-            let Some(any) = n.or(x) else { continue };
-            let s = &any.summary;
-            let ratio = match (n.and_then(|f| f.summary.f_max_n), x.and_then(|f| f.summary.f_max_n)) {
-                (Some(a), Some(b)) => {
-                    ratios.push(b / a);
-                    format!("{:.2}", b / a)
-                }
-                _ => "–".into(),
-            };
-            let tau = |f: Option<&&Finished>| f.and_then(|f| f.summary.tau_delta0_pa);
-            let _ = writeln!(
-                md,
-                "| {} | {} | {:.2} | {:.3} | {} | {} | {} | {} | {} | {} |",
-                r.name,
-                s.blocks,
-                s.h_delta0_m,
-                s.porosity,
-                mu,
-                kn(n.and_then(|f| f.summary.f_max_n)),
-                kn(x.and_then(|f| f.summary.f_max_n)),
-                ratio,
-                kn(tau(n)),
-                kn(tau(x)),
-            );
-        }
-    }
-    if !ratios.is_empty() {
-        let (mean, lo, hi) = super::mean_and_range(&ratios);
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let ratio = |v: Option<f64>| v.map_or("–".into(), |x| format!("{x:.2}"));
+    for p in &pairs {
+        let (n, x) = (&p.native.summary, &p.rapier.summary);
         let _ = writeln!(
             md,
-            "\nRatio rapier / native of F_MAX over the {} pairs: mean {:.2}, range {:.2}–{:.2}.\n",
-            ratios.len(),
-            mean,
-            lo,
-            hi
+            "| {} | {} | {} | {:.2} | {:.3} | {} | {} | {} | {} | {} | {} | {} |",
+            p.rubble,
+            p.protocol,
+            n.blocks,
+            n.h_delta0_m,
+            n.porosity,
+            p.mu,
+            kn(n.f_max_n),
+            kn(x.f_max_n),
+            ratio(p.f_ratio()),
+            kn(n.tau_delta0_pa),
+            kn(x.tau_delta0_pa),
+            ratio(p.tau_ratio()),
         );
+    }
+    if !pairs.is_empty() {
+        let _ = writeln!(md, "\n## The ratio rapier / native\n");
+        let _ = writeln!(
+            md,
+            "Mean ± sample sd [95 % confidence interval of the mean, Student t] of the ratio over \
+             the pairs of each group.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| pairs of | n | F_MAX rapier / native | τ_δ0 rapier / native |\n|---|---|---|---|"
+        );
+        let mut group = |label: String, keep: &dyn Fn(&Pair) -> bool| {
+            let chosen: Vec<&Pair> = pairs.iter().filter(|p| keep(p)).collect();
+            if chosen.is_empty() {
+                return;
+            }
+            let f: Vec<f64> = chosen.iter().filter_map(|p| p.f_ratio()).collect();
+            let t: Vec<f64> = chosen.iter().filter_map(|p| p.tau_ratio()).collect();
+            let _ = writeln!(
+                md,
+                "| {label} | {} | {} | {} |",
+                chosen.len(),
+                ratio_stats(&f),
+                ratio_stats(&t)
+            );
+        };
+        group("all".into(), &|_| true);
+        for &mu in &mus {
+            group(format!("μ = {mu}"), &|p| p.mu == mu);
+        }
+        if protocols.len() > 1 {
+            for pr in &protocols {
+                group(format!("protocol {pr}"), &|p| p.protocol == *pr);
+            }
+        }
+        let _ = writeln!(md);
     }
 
     // Trends.
     let _ = writeln!(md, "## Trends\n");
-    let _ = writeln!(md, "F_MAX as μ rises ({:?}), for each rubble:\n", m.frictions);
+    let _ = writeln!(
+        md,
+        "F_MAX as μ rises ({:?}), for each rubble, protocol base:\n",
+        m.frictions
+    );
     let _ = writeln!(md, "| rubble | native | rapier |\n|---|---|---|");
-    let mut mus = m.frictions.clone();
-    mus.sort_by(f64::total_cmp);
     for r in &m.rubbles {
         let t = |e: &str| {
             let v: Option<Vec<f64>> = mus
@@ -139,36 +242,184 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     }
     let _ = writeln!(
         md,
-        "\nF_MAX as the keel deepens (rubbles ordered by their native h_δ0), for each μ:\n"
+        "\nF_MAX as the keel deepens (rubbles ordered by their native h_δ0), and the rubbles ranked \
+         by F_MAX by each engine, for each μ, protocol base:\n"
     );
-    let _ = writeln!(md, "| μ | order | native | rapier |\n|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| μ | order by h_δ0 | native | rapier | ranked by F_MAX, native | ranked by F_MAX, rapier | same rank order |\n|---|---|---|---|---|---|---|"
+    );
     let mut order: Vec<(f64, &str)> = m
         .rubbles
         .iter()
         .filter_map(|r| {
             rows.iter()
-                .find(|f| f.case.rubble == r.name)
+                .find(|f| f.case.rubble == r.name && f.case.engine == "native")
+                .or_else(|| rows.iter().find(|f| f.case.rubble == r.name))
                 .map(|f| (f.summary.h_delta0_m, r.name.as_str()))
         })
         .collect();
     order.sort_by(|a, b| a.0.total_cmp(&b.0));
     for &mu in &mus {
-        let t = |e: &str| {
-            let v: Option<Vec<f64>> = order
+        let forces = |e: &str| -> Option<Vec<f64>> {
+            order
                 .iter()
                 .map(|(_, r)| find(r, e, mu).and_then(|f| f.summary.f_max_n))
-                .collect();
-            v.map_or("–", |v| trend(&v))
+                .collect()
         };
+        let t = |e: &str| forces(e).map_or("–", |v| trend(&v));
+        let ranked = |e: &str| -> Option<Vec<&str>> {
+            let f = forces(e)?;
+            let mut k: Vec<usize> = (0..f.len()).collect();
+            k.sort_by(|&a, &b| f[a].total_cmp(&f[b]));
+            Some(k.iter().map(|&i| order[i].1).collect())
+        };
+        let (rn, rr) = (ranked("native"), ranked("rapier"));
+        let same = match (&rn, &rr) {
+            (Some(a), Some(b)) => {
+                if a == b {
+                    "yes"
+                } else {
+                    "no"
+                }
+            }
+            _ => "–",
+        };
+        let show = |r: &Option<Vec<&str>>| r.as_ref().map_or("–".into(), |v| v.join(" < "));
         let names: Vec<String> = order.iter().map(|(h, r)| format!("{r} ({h:.2} m)")).collect();
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} |",
             mu,
             names.join(" < "),
             t("native"),
-            t("rapier")
+            t("rapier"),
+            show(&rn),
+            show(&rr),
+            same
         );
+    }
+
+    // Table 2 from both engines.
+    if m.rubbles.len() > 1 && !pairs.is_empty() {
+        let _ = writeln!(md, "\n## Table 2 means from both engines\n");
+        let _ = writeln!(
+            md,
+            "Mean τ_δ0 over the rubbles punched by both engines, by protocol and μ: mean ± sample \
+             sd [95 % confidence interval of the mean].\n"
+        );
+        let _ = writeln!(
+            md,
+            "| protocol | μ | rubbles | τ_δ0 native (kPa) | τ_δ0 rapier (kPa) | ratio of the means |\n|---|---|---|---|---|---|"
+        );
+        let kpa_stats = |v: &[f64]| {
+            let (mean, sd, ci) = mean_sd_ci(v);
+            if ci.is_finite() {
+                format!(
+                    "{:.3} ± {:.3} [{:.3} … {:.3}]",
+                    mean / 1e3,
+                    sd / 1e3,
+                    (mean - ci) / 1e3,
+                    (mean + ci) / 1e3
+                )
+            } else {
+                format!("{:.3}", mean / 1e3)
+            }
+        };
+        for pr in &protocols {
+            for &mu in &mus {
+                let both: Vec<(f64, f64)> = pairs
+                    .iter()
+                    .filter(|p| p.protocol == *pr && p.mu == mu)
+                    .filter_map(|p| Some((p.native.summary.tau_delta0_pa?, p.rapier.summary.tau_delta0_pa?)))
+                    .collect();
+                if both.is_empty() {
+                    continue;
+                }
+                let n: Vec<f64> = both.iter().map(|b| b.0).collect();
+                let x: Vec<f64> = both.iter().map(|b| b.1).collect();
+                let (mn, mx) = (mean_sd_ci(&n).0, mean_sd_ci(&x).0);
+                let _ = writeln!(
+                    md,
+                    "| {pr} | {mu} | {} | {} | {} | {:.3} |",
+                    both.len(),
+                    kpa_stats(&n),
+                    kpa_stats(&x),
+                    mx / mn
+                );
+            }
+        }
+    }
+
+    // Failure.
+    if !pairs.is_empty() {
+        let _ = writeln!(md, "\n## Failure at the last δ\n");
+        let _ = writeln!(
+            md,
+            "α_t: the failure angle the analysis finds at the last recorded δ (\"–\": the keel bottom \
+             shows no crossing there); the pictures set the keel-bottom profiles of both engines at \
+             that δ side by side (protocol base, each μ).\n"
+        );
+        let _ = writeln!(
+            md,
+            "| rubble | protocol | μ | δ (mm) | α_t native (°) | α_t rapier (°) |\n|---|---|---|---|---|---|"
+        );
+        let last = |f: &Finished| f.summary.at_delta.last().map(|a| (a.delta_m, a.failure_angle_deg));
+        let deg = |v: Option<f64>| v.map_or("–".into(), |x| format!("{x:.1}"));
+        for p in &pairs {
+            let (Some((d, an)), Some((_, ar))) = (last(p.native), last(p.rapier)) else {
+                continue;
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.0} | {} | {} |",
+                p.rubble,
+                p.protocol,
+                p.mu,
+                d * 1e3,
+                deg(an),
+                deg(ar)
+            );
+        }
+        let _ = writeln!(md);
+        for r in &m.rubbles {
+            let mut series = Vec::new();
+            let mut at = None;
+            for (k, p) in pairs
+                .iter()
+                .filter(|p| p.rubble == r.name && p.protocol == "base")
+                .enumerate()
+            {
+                let Some((d, _)) = last(p.native) else { continue };
+                at = Some(d);
+                for (e, f) in [("native", p.native), ("rapier", p.rapier)] {
+                    series.push(Series {
+                        name: format!("{e}, μ = {}", p.mu),
+                        points: read_keel_bottom(&f.case.dir, d),
+                        dashed: e == "rapier",
+                        markers: false,
+                        colour: Some(k),
+                        tags: Vec::new(),
+                    });
+                }
+            }
+            let Some(d) = at.filter(|_| series.iter().any(|s| !s.points.is_empty())) else {
+                continue;
+            };
+            let file = format!("{}_keel_bottom_{}.svg", m.name, r.name);
+            std::fs::write(
+                root.join(&file),
+                svg::line_plot(
+                    &format!("Keel bottom at δ = {:.0} mm, rubble {}", d * 1e3, r.name),
+                    "r [m]",
+                    "y [m]",
+                    &series,
+                    true,
+                ),
+            )
+            .map_err(|e| e.to_string())?;
+            let _ = writeln!(md, "![keel bottom of {}]({file})\n", r.name);
+        }
     }
 
     // Pictures.
@@ -213,7 +464,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     }
 
     // Convergence of rapier.
-    let others: Vec<&Finished> = rows.iter().filter(|f| f.case.variant != "base").collect();
+    let others: Vec<&Finished> = rows.iter().filter(|f| !is_protocol(&f.case.variant)).collect();
     if !others.is_empty() {
         let _ = writeln!(md, "## Convergence of the numerics\n");
         let _ = writeln!(
@@ -263,8 +514,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     );
     for r in &m.rubbles {
         let per = |e: &str| {
-            let v: Vec<f64> = base
+            let v: Vec<f64> = rows
                 .iter()
+                .filter(|f| f.case.variant == "base")
                 .filter(|f| f.case.rubble == r.name && f.case.engine == e)
                 .filter_map(|f| {
                     let sim = punch_simulated_s(&f.summary);
@@ -277,7 +529,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 Some(v.iter().sum::<f64>() / v.len() as f64)
             }
         };
-        let blocks = base
+        let blocks = rows
             .iter()
             .find(|f| f.case.rubble == r.name)
             .map_or(0, |f| f.summary.blocks);
