@@ -5,20 +5,11 @@ use crate::contact::{block_pair, BodyView, ContactLaw, FaceSet, PairScratch};
 use crate::dynamics::{Numerics, Physics};
 use crate::geometry::BlockShape;
 use crate::scene::Boundary;
+use crate::stats::median;
 use crate::world::{BlockInit, World};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use std::time::{Duration, Instant};
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
 
 /// A packed rubble of `n` boxes in a brick bond under a sheet inside a square pool.
 ///

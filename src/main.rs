@@ -1,8 +1,8 @@
 //! The `keelsim` command line: parses arguments, calls the library, reports errors.
 
 use clap::{Parser, Subcommand};
+use keelsim::experiment::phase::Control;
 use keelsim::experiment::{self, ExperimentRecord, Plan};
-use keelsim::punch::Control;
 use keelsim::scenario::{Scenario, DEFAULT_SCENARIO_NAME};
 use keelsim::sweep::slurm::INTERRUPTED_EXIT;
 use keelsim::sweep::Stage;
@@ -426,8 +426,10 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Analyse { dir } => {
-            let generated_only =
-                !dir.join("force.csv").exists() && keelsim::checkpoint::exists(&dir.join("rubble.json"));
+            let generated_only = {
+                let run = keelsim::experiment::run_folder::RunFolder::new(&dir);
+                !run.force_csv().exists() && keelsim::checkpoint::exists(&run.rubble())
+            };
             if generated_only {
                 let k = keelsim::report::analyse_rubble(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
                 println!("{}", serde_json::to_string_pretty(&k)?);

@@ -3,20 +3,18 @@
 //! `summary.json`, the profile and field CSVs and the SVG pictures. `keelsim analyse DIR`
 //! reruns it on a finished folder.
 
-use crate::analysis::{self, ConvexBlock, PlateauRule};
+use crate::analysis::keel::{keel_of, KeelGeometry};
+use crate::analysis::{self, PlateauRule};
 use crate::checkpoint::SavedState;
-use crate::experiment::ExperimentRecord;
-use crate::punch::PoseSample;
+use crate::experiment::punch::PoseSample;
+use crate::experiment::run_folder::RunFolder;
 use crate::scenario::Scenario;
 use crate::svg::{self, Series};
-use crate::world::World;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Threshold of the failure-angle rule (m): v_b falls to 100 mm (method §4).
 pub const FAILURE_THRESHOLD: f64 = 0.1;
-/// Column size of the keel-thickness rule (m).
-pub const KEEL_CELL: f64 = 0.2;
 /// Bins of the displacement field (m).
 pub const FIELD_DR: f64 = 0.25;
 pub const FIELD_DY: f64 = 0.2;
@@ -48,7 +46,7 @@ pub struct Summary {
     pub engine: String,
     /// rapier's numerics, for a rapier punch.
     #[serde(default)]
-    pub rapier: Option<crate::crosscheck::RapierSettings>,
+    pub rapier: Option<crate::settings::RapierSettings>,
     pub blocks: usize,
     pub tetrahedra: usize,
     /// Time step of the punch (s): the native one, or rapier's.
@@ -70,12 +68,12 @@ pub struct Summary {
     pub delta0_m: f64,
     pub pool_side_m: f64,
     pub ice_volume_m3: f64,
-    pub generation: Option<crate::punch::GenerationOutcome>,
-    pub punch: Option<crate::punch::PunchOutcome>,
+    pub generation: Option<crate::experiment::generation::GenerationOutcome>,
+    pub punch: Option<crate::experiment::punch::PunchOutcome>,
     /// The re-settle before the punch (`experiment::settle_friction`), if it ran; the keel
     /// quantities are then those of the re-settled rubble.
     #[serde(default)]
-    pub settle: Option<crate::punch::GenerationOutcome>,
+    pub settle: Option<crate::experiment::generation::GenerationOutcome>,
     /// μ of the rubble punched as it was saved (the μ it formed with, or re-settled at) (–).
     /// None in summaries written before it was recorded.
     #[serde(default)]
@@ -112,32 +110,9 @@ fn err(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 
-/// World face planes of every block, for the keel-bottom rule.
-pub fn convex_blocks(w: &World) -> Vec<ConvexBlock> {
-    (0..w.bodies.len())
-        .map(|j| {
-            let sh = &w.shapes[w.bodies.shape[j] as usize];
-            let (r, c) = (&w.bodies.rotation[j], &w.bodies.position[j]);
-            let planes = sh.face_planes.iter().map(|(n, o)| {
-                let nw = r * n;
-                ([nw.x, nw.y, nw.z], o + nw.dot(c))
-            });
-            let v = w.block_vertices(j);
-            let (mut b, planes) = (
-                [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
-                planes.collect(),
-            );
-            for p in v {
-                b = [b[0].min(p.x), b[1].max(p.x), b[2].min(p.z), b[3].max(p.z)];
-            }
-            ConvexBlock { planes, bounds: b }
-        })
-        .collect()
-}
-
 fn read_force(dir: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
-    let mut rdr = csv::Reader::from_path(dir.join("force.csv"))
-        .map_err(|e| format!("{}: {e}", dir.join("force.csv").display()))?;
+    let path = RunFolder::new(dir).force_csv();
+    let mut rdr = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let (mut d, mut f) = (Vec::new(), Vec::new());
     for rec in rdr.records() {
         let rec = rec.map_err(err)?;
@@ -151,81 +126,28 @@ fn flat(v: &[Vec<[f64; 3]>]) -> Vec<[f64; 3]> {
     v.iter().flatten().cloned().collect()
 }
 
-/// Analyses the run folder `dir` and writes the report files into it.
-/// The keel of a rubble by the method §4 rules: thickness h, thickness under the indenter h_δ0,
-/// porosity η_r and ice volume.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
-pub struct KeelGeometry {
-    pub blocks: usize,
-    /// h (m): the mean keel thickness below the sheet (`analysis::keel_thickness`).
-    pub h_m: f64,
-    /// h_δ0 (m): the mean thickness under the indenter, below its initial bottom.
-    pub h_delta0_m: f64,
-    /// η_r = (V_r − V_i) / V_r (–).
-    pub porosity: f64,
-    /// V_i (m³).
-    pub ice_volume_m3: f64,
-    /// Column size of the keel-bottom rule (m).
-    pub keel_cell_m: f64,
-}
-
-/// The keel geometry of `rubble` in the scene of scenario `sc` (named `name` in messages):
-/// its pool, sheet and indenter.
-pub fn keel_of(rubble: &World, sc: &Scenario, name: &str) -> Result<KeelGeometry, String> {
-    let ind = sc
-        .indenter
-        .as_ref()
-        .ok_or_else(|| format!("{name}: the scenario has no [indenter]"))?;
-    let pool = sc
-        .pool
-        .as_ref()
-        .ok_or_else(|| format!("{name}: the scenario has no [pool]"))?
-        .side_m;
-    let sheet_y = sc.sheet.as_ref().and_then(|s| s.bottom_y_m).unwrap_or(0.0);
-    let (d, delta0) = (ind.diameter_m, sheet_y - ind.bottom_y_m);
-    let keel = analysis::keel_thickness(&convex_blocks(rubble), pool, KEEL_CELL, sheet_y, d, delta0);
-    let ice: f64 = rubble
-        .bodies
-        .shape
-        .iter()
-        .map(|&s| rubble.shapes[s as usize].volume)
-        .sum();
-    Ok(KeelGeometry {
-        blocks: rubble.bodies.len(),
-        h_m: keel.h,
-        h_delta0_m: keel.h_delta0,
-        porosity: analysis::porosity(keel.h, pool, d, delta0, ice),
-        ice_volume_m3: ice,
-        keel_cell_m: keel.cell,
-    })
-}
-
 /// The keel of the rubble generated in `dir` (a `keelsim generate` folder): computed from its
 /// `rubble.json`, kept in its `experiment.json` and returned.
 pub fn analyse_rubble(dir: &Path) -> Result<KeelGeometry, String> {
-    let scen = dir.join("scenario.toml");
-    let text = std::fs::read_to_string(&scen).map_err(|e| format!("{}: {e}", scen.display()))?;
-    let name = scen.display().to_string();
+    let run = RunFolder::new(dir);
+    let (text, name) = run.read_scenario()?;
     let sc = Scenario::parse(&text, &name).map_err(err)?;
-    let path = dir.join("experiment.json");
-    let mut record: ExperimentRecord =
-        serde_json::from_str(&std::fs::read_to_string(&path).map_err(err)?).map_err(err)?;
-    let rubble = SavedState::load(&dir.join("rubble.json"))?.restore()?;
-    let keel = keel_of(&rubble, &sc, &name)?;
+    let mut record = run.read_record()?;
+    let rubble = SavedState::load(&run.rubble())?.restore()?;
+    let keel = keel_of(&rubble, &sc.keel_scene(&name)?);
     record.keel = Some(keel);
-    crate::checkpoint::write_file_whole(&path, serde_json::to_string_pretty(&record).map_err(err)?)?;
+    run.write_record(&record)?;
     Ok(keel)
 }
 
+/// Analyses the run folder `dir` and writes the report files into it.
 pub fn analyse(dir: &Path) -> Result<Summary, String> {
-    let text = std::fs::read_to_string(dir.join("scenario.toml"))
-        .map_err(|e| format!("{}: {e}", dir.join("scenario.toml").display()))?;
-    let name = dir.join("scenario.toml").display().to_string();
+    let run = RunFolder::new(dir);
+    let (text, name) = run.read_scenario()?;
     let sc = Scenario::parse(&text, &name).map_err(err)?;
-    let mut record: ExperimentRecord =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("experiment.json")).map_err(err)?).map_err(err)?;
-    if crate::experiment::recover_settle(dir, &mut record)? {
-        crate::experiment::save_record(dir, &record).map_err(err)?;
+    let mut record = run.read_record()?;
+    if run.recover_settle(&mut record)? {
+        run.write_record(&record)?;
         eprintln!(
             "keelsim: {}: experiment.json lacked the re-settle the punch started from; recovered from settle/rubble.json and saved",
             dir.display()
@@ -245,7 +167,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     let phys = rubble.physics;
 
     // Keel geometry of the rubble as punched.
-    let keel = keel_of(&rubble, &sc, &name)?;
+    let keel = keel_of(&rubble, &sc.keel_scene(&name)?);
     let (eta, ice) = (keel.porosity, keel.ice_volume_m3);
 
     // The force record.
@@ -273,7 +195,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         .collect();
 
     // Fields and profiles at the chosen δ.
-    let p0 = flat(&crate::punch::block_vertices(&rubble));
+    let p0 = flat(&crate::experiment::punch::block_vertices(&rubble));
     let bottom = analysis::keel_bottom_points(&p0, BOTTOM_CELL);
     let r_max = pool / 2.0 * std::f64::consts::SQRT_2;
     let y_bottom = p0.iter().map(|p| p[1]).fold(0.0, f64::min);
@@ -282,7 +204,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     let mut fa_csv = String::from("delta_m,failure_angle_deg,r_t_m,y_t_m,compaction\n");
     for &fd in &punch.field_deltas {
         let tag = format!("{:03}mm", (fd * 1000.0).round() as u64);
-        let Ok(t) = std::fs::read_to_string(dir.join(format!("poses_delta_{tag}.json"))) else {
+        let Ok(t) = std::fs::read_to_string(run.poses(fd)) else {
             continue;
         };
         let sample: PoseSample = serde_json::from_str(&t).map_err(err)?;
@@ -329,7 +251,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
                 prof.r[k], prof.v_b[k], prof.y0[k], prof.count[k]
             ));
         }
-        std::fs::write(dir.join(format!("keel_bottom_{tag}.csv")), csv).map_err(err)?;
+        std::fs::write(run.keel_bottom_csv(fd), csv).map_err(err)?;
         let fa = analysis::failure_angle(&prof, d, FAILURE_THRESHOLD);
         let comp = analysis::compaction(&p0, &p, &bottom, d, sample.delta, keel.h_delta0_m);
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
@@ -491,12 +413,9 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         punch: record.punch.clone(),
         settle: record.settle.clone(),
         rubble_friction: Some(rubble.numerics.friction),
-        settle_reused_from: std::fs::read_to_string(
-            dir.join(crate::experiment::SETTLE_DIR)
-                .join(crate::sweep::SETTLE_REUSED_FROM),
-        )
-        .ok()
-        .map(|t| t.trim().to_string()),
+        settle_reused_from: std::fs::read_to_string(run.settle().reused_from())
+            .ok()
+            .map(|t| t.trim().to_string()),
         plateau_rule: rule,
         f_max_n: plat.map(|p| p.f_max),
         plateau_start_m: plat.map(|p| p.start),
@@ -512,6 +431,6 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     };
     // Written whole: a sweep in another process reads every summary.json it finds.
     let text = serde_json::to_string_pretty(&summary).map_err(err)?;
-    crate::checkpoint::write_whole(&dir.join("summary.json"), |part| std::fs::write(part, &text))?;
+    crate::checkpoint::write_whole(&run.summary(), |part| std::fs::write(part, &text))?;
     Ok(summary)
 }

@@ -6,9 +6,10 @@
 
 use crate::dynamics::{Numerics, Physics};
 use crate::geometry::BlockShape;
-use crate::punch::{GenerationSettings, PunchSettings};
 use crate::scene::rubble::{layout, RubbleSpec};
 use crate::scene::{Boundary, IndenterMotion};
+use crate::settings::GenerationSettings;
+use crate::settings::PunchSettings;
 use crate::world::{BlockInit, SetupError, World};
 use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -1032,10 +1033,29 @@ impl Scenario {
         }))
     }
 
+    /// The pool, sheet and indenter that a keel is measured against (`analysis::keel`); an
+    /// error names the missing table.
+    pub fn keel_scene(&self, name: &str) -> Result<crate::analysis::keel::KeelScene, String> {
+        let ind = self
+            .indenter
+            .as_ref()
+            .ok_or_else(|| format!("{name}: the scenario has no [indenter]"))?;
+        let pool = self
+            .pool
+            .as_ref()
+            .ok_or_else(|| format!("{name}: the scenario has no [pool]"))?;
+        Ok(crate::analysis::keel::KeelScene {
+            pool_side_m: pool.side_m,
+            sheet_y_m: self.sheet.as_ref().and_then(|s| s.bottom_y_m).unwrap_or(0.0),
+            indenter_diameter_m: ind.diameter_m,
+            indenter_bottom_y_m: ind.bottom_y_m,
+        })
+    }
+
     /// The rapier cross-check's numerics (`[rapier]`, every key optional).
-    pub fn rapier_settings(&self, file: &str) -> Result<crate::crosscheck::RapierSettings, ScenarioError> {
+    pub fn rapier_settings(&self, file: &str) -> Result<crate::settings::RapierSettings, ScenarioError> {
         let c = Ctx { file };
-        let d = crate::crosscheck::RapierSettings::default();
+        let d = crate::settings::RapierSettings::default();
         let Some(r) = &self.rapier else { return Ok(d) };
         let substeps = r.substeps.unwrap_or(d.substeps);
         if !(1..=1000).contains(&substeps) {
@@ -1043,8 +1063,8 @@ impl Scenario {
         }
         let friction_model = match r.friction_model.as_deref() {
             None => d.friction_model,
-            Some("coulomb") => crate::crosscheck::FrictionModel::Coulomb,
-            Some("simplified") => crate::crosscheck::FrictionModel::Simplified,
+            Some("coulomb") => crate::settings::FrictionModel::Coulomb,
+            Some("simplified") => crate::settings::FrictionModel::Simplified,
             Some(other) => {
                 return Err(c.err(
                     "rapier.friction_model",
@@ -1053,7 +1073,7 @@ impl Scenario {
                 ))
             }
         };
-        Ok(crate::crosscheck::RapierSettings {
+        Ok(crate::settings::RapierSettings {
             dt: c.positive("rapier.dt_s", r.dt_s.unwrap_or(d.dt))?,
             substeps,
             contact_natural_frequency: c.positive(

@@ -4,11 +4,12 @@
 mod common;
 
 use common::at_rest;
-use keelsim::crosscheck::{RapierScene, RapierSettings};
 use keelsim::dynamics::{Numerics, Physics};
+use keelsim::experiment::crosscheck::RapierScene;
+use keelsim::experiment::punch::PunchEngine;
 use keelsim::geometry::BlockShape;
-use keelsim::punch::PunchEngine;
 use keelsim::scene::{Boundary, IndenterMotion};
+use keelsim::settings::RapierSettings;
 use keelsim::world::World;
 use nalgebra::Vector3;
 

@@ -49,6 +49,44 @@ fn block_slides_to_rest_under_the_sheet() {
     }
 }
 
+/// The sheet's friction is its own (`sheet.friction`), not the blocks' μ: under a frictionless
+/// sheet a block of μ = 0.6 keeps its sliding speed, and under a sheet of μ = 0.2 it stops
+/// over the distance of μ = 0.2. (Boundaries taking the block μ fail both.)
+#[test]
+fn the_sheet_takes_its_own_friction_not_the_blocks() {
+    let numerics = Numerics {
+        dt: 2e-4,
+        friction: 0.6,
+        ..Numerics::default()
+    };
+    let v0 = 0.5;
+    let slide = |sheet_mu: f64, duration: f64| {
+        let mut w = block_under_sheet([1.1, 0.2, 1.1], numerics, sheet_mu);
+        advance(&mut w, 500);
+        w.bodies.velocity[0].x = v0;
+        let x0 = w.bodies.position[0].x;
+        advance(&mut w, (duration / numerics.dt) as u64);
+        (w.bodies.position[0].x - x0, w.bodies.velocity[0].x)
+    };
+    // Frictionless: nothing acts along the sheet (normal damping is along the normal), so the
+    // speed is kept to rounding and the small tilt of the settling; 0.1 % bounds both.
+    let (_, v) = slide(0.0, 0.5);
+    assert!(
+        (v - v0).abs() < 1e-3 * v0,
+        "a frictionless sheet slowed the block to {v} m/s"
+    );
+    // μ = 0.2: the stopping distance of the test above, to the same 2 %.
+    let mu = 0.2;
+    let t_stop = v0 / (mu * g_net());
+    let (distance, v) = slide(mu, 1.3 * t_stop);
+    let predicted = v0 * v0 / (2.0 * mu * g_net());
+    assert!(v.abs() < 1e-4, "still sliding at {v} m/s");
+    assert!(
+        (distance - predicted).abs() <= 0.02 * predicted,
+        "slid {distance} m, predicted {predicted} m for the sheet's μ = {mu}"
+    );
+}
+
 #[test]
 fn regularised_friction_lets_a_held_block_creep_at_the_predicted_speed() {
     // A ceiling inclined at θ with tan θ = 0.2 < μ = 0.6 holds the block by friction in

@@ -1,8 +1,8 @@
 //! The punch-through experiment end to end on a tiny scene: generation, the punch, the
 //! analysis and its files; interruption and resume; and the refusal of impossible scenes.
 
+use keelsim::experiment::phase::Control;
 use keelsim::experiment::{self, Plan};
-use keelsim::punch::Control;
 use keelsim::scenario::Scenario;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
@@ -412,7 +412,8 @@ fn a_saved_rubble_is_punched_with_the_scenario_s_sheet_friction_and_indenter_spe
         .restore()
         .unwrap();
     let numerics = sc.numerics("tiny").unwrap();
-    let changes = keelsim::punch::adopt_boundaries(&mut w, &sc.boundaries("tiny", &numerics).unwrap()).unwrap();
+    let changes =
+        keelsim::experiment::phase::adopt_boundaries(&mut w, &sc.boundaries("tiny", &numerics).unwrap()).unwrap();
     assert_eq!(changes.len(), 2, "{changes:?}");
     assert!(changes[0].starts_with("sheet: friction 0 → 0.3"), "{changes:?}");
     assert!(

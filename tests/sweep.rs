@@ -9,7 +9,7 @@ use common::TINY_SWEEP;
 /// The tiny Table 2 ensemble (two rubbles, μ 0.1 and 0.3, an as-saved variant), also run on a
 /// SLURM cluster by tests/slurm/run.sh.
 const T2_MANIFEST: &str = include_str!("data/t2.toml");
-use keelsim::punch::Control;
+use keelsim::experiment::phase::Control;
 
 /// A fresh folder holding the tiny scenario (as `tiny.toml`) and the manifest `text` (as
 /// `NAME.toml`); returns the folder and the manifest's path.
@@ -252,7 +252,7 @@ overrides = { punch = { settle_friction = 0.1 }, sheet = { friction = 0.3 } }
     );
     assert!(formed_table.contains("`formed`") && !formed_table.contains("`formed_sheet`"));
     // Beside the same rubble punched at μ = 0.3 as it formed: the change that formation makes.
-    let change = keelsim::sweep::percent(keelsim::sweep::relative_change(
+    let change = keelsim::sweep::percent(keelsim::stats::relative_change(
         formed.summary.tau_delta0_pa,
         as_formed.summary.tau_delta0_pa,
     ));

@@ -127,7 +127,7 @@ impl<const N: usize, const CAP: usize> Polygon<N, CAP> {
 }
 
 /// Integrals of a linear field φ over a planar convex polygon:
-/// `phi = ∫ φ dΓ` (m²·[φ]), `phi_x = ∫ φ x dΓ` (m³·[φ]), `area = ∫ dΓ` (m²).
+/// `phi = ∫ φ dΓ` (m² times the unit of φ), `phi_x = ∫ φ x dΓ` (m³ times the unit of φ), `area = ∫ dΓ` (m²).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PolygonIntegrals {
     pub phi: f64,

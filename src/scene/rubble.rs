@@ -59,7 +59,7 @@ pub struct RubbleSpec {
 }
 
 impl RubbleSpec {
-    /// Mean block volume of the size distribution (m³), E[l] E[w] t for independent sides.
+    /// Mean block volume of the size distribution (m³), E(l) E(w) t for independent sides.
     pub fn mean_volume(&self) -> f64 {
         if self.uniform {
             return self.thickness * self.side_mean * self.side_mean;

@@ -6,8 +6,9 @@
 //! variants run by one engine), and the cost of each engine. Every number is read from the run
 //! folders of the sweep; the text around them is fixed.
 
-use super::table2_report::mean_sd_ci;
-use super::{percent, punch_simulated_s, relative_change, Finished, Manifest};
+use super::{percent, punch_simulated_s, Finished, Manifest};
+use crate::experiment::run_folder::RunFolder;
+use crate::stats::{mean_sd_ci, relative_change};
 use crate::svg::{self, Series};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -17,7 +18,7 @@ fn kn(v: Option<f64>) -> String {
 }
 
 fn read_force(dir: &Path) -> Vec<(f64, f64)> {
-    let Ok(mut r) = csv::Reader::from_path(dir.join("force.csv")) else {
+    let Ok(mut r) = csv::Reader::from_path(RunFolder::new(dir).force_csv()) else {
         return Vec::new();
     };
     r.records()
@@ -68,8 +69,7 @@ fn ratio_stats(v: &[f64]) -> String {
 
 /// The keel bottom (r, y) at δ = `delta_m` of a run (its `keel_bottom_<mm>mm.csv`).
 fn read_keel_bottom(dir: &Path, delta_m: f64) -> Vec<(f64, f64)> {
-    let file = dir.join(format!("keel_bottom_{:03}mm.csv", (delta_m * 1e3).round() as u64));
-    let Ok(mut r) = csv::Reader::from_path(file) else {
+    let Ok(mut r) = csv::Reader::from_path(RunFolder::new(dir).keel_bottom_csv(delta_m)) else {
         return Vec::new();
     };
     r.records()

@@ -46,8 +46,9 @@ pub mod table2_report;
 pub mod tradeoff_report;
 
 use crate::checkpoint;
+use crate::experiment::phase::Control;
+use crate::experiment::run_folder::RunFolder;
 use crate::experiment::{self, Plan};
-use crate::punch::Control;
 use crate::report::Summary;
 use lock::Lease;
 pub use lock::CASE_LOCK;
@@ -75,19 +76,6 @@ pub struct Manifest {
 /// The reports a manifest may ask for (`report`).
 pub const REPORTS: &[&str] = &["crosscheck", "table2", "tradeoff", "sensitivity", "rubbles", "none"];
 
-/// Relative change a / b − 1 of two measured quantities, if both were measured.
-pub fn relative_change(a: Option<f64>, b: Option<f64>) -> Option<f64> {
-    Some(a? / b? - 1.0)
-}
-
-/// Mean, smallest and largest of `v` (NaN, +∞, −∞ when empty).
-pub fn mean_and_range(v: &[f64]) -> (f64, f64, f64) {
-    let (lo, hi) = v
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
-    (v.iter().sum::<f64>() / v.len() as f64, lo, hi)
-}
-
 /// A relative change as a signed percentage with one decimal ("–" if missing or not finite).
 pub fn percent(e: Option<f64>) -> String {
     match e {
@@ -108,7 +96,7 @@ fn default_engines() -> Vec<String> {
 #[serde(deny_unknown_fields)]
 pub struct RubbleEntry {
     pub name: String,
-    /// The scenario (with [rubble] and [punch]).
+    /// The scenario (with `[rubble]` and `[punch]`).
     pub scenario: PathBuf,
     /// A saved rubble to punch instead of generating one.
     pub rubble: Option<PathBuf>,
@@ -314,10 +302,6 @@ fn take_case(dir: &Path) -> Result<Result<Lease, String>, String> {
     Lease::take(&dir.join(CASE_LOCK), say)
 }
 
-/// File in `<case>/settle/` naming the case folder whose re-settled rubble was copied there
-/// (`reuse_settle`); the summary reports it (`Summary::settle_reused_from`).
-pub const SETTLE_REUSED_FROM: &str = "reused_from.txt";
-
 /// What a re-settle before the punch depends on besides the saved rubble and the settle μ:
 /// the scenario without its `[punch]` table (and without `name`), and `punch.resettle_s`
 /// (the re-settle with other numerics, which comes first).
@@ -338,11 +322,11 @@ fn settle_inputs(text: &str) -> Option<(toml::Table, Option<toml::Value>)> {
 /// checks this). A formed-at-μ = 0.1 punch at μ = 0.3 so reuses the μ = 0.1 punch's re-settle.
 /// Returns the donor case's folder.
 fn reuse_settle(c: &Case, text: &str, source: &Path, cases: &[Case]) -> Result<Option<PathBuf>, String> {
-    let settle = c.dir.join(experiment::SETTLE_DIR);
-    if checkpoint::exists(&settle.join("rubble.json")) || checkpoint::exists(&settle.join("checkpoint.json")) {
+    let settle = RunFolder::new(&c.dir).settle();
+    if checkpoint::exists(&settle.rubble()) || checkpoint::exists(&settle.checkpoint()) {
         return Ok(None);
     }
-    let name = c.dir.join("scenario.toml").display().to_string();
+    let name = RunFolder::new(&c.dir).scenario().display().to_string();
     let parsed = crate::scenario::Scenario::parse(text, &name).map_err(|e| e.to_string());
     let Ok(Some(mut settings)) = parsed.and_then(|s| s.punch_settings(&name).map_err(|e| e.to_string())) else {
         return Ok(None);
@@ -356,11 +340,12 @@ fn reuse_settle(c: &Case, text: &str, source: &Path, cases: &[Case]) -> Result<O
         return Ok(None);
     };
     for d in cases.iter().filter(|d| d.rubble == c.rubble && d.dir != c.dir) {
-        let donor = d.dir.join(experiment::SETTLE_DIR).join("rubble.json");
+        let theirs_folder = RunFolder::new(&d.dir);
+        let donor = theirs_folder.settle().rubble();
         if !checkpoint::exists(&donor) {
             continue;
         }
-        let Ok(theirs) = std::fs::read_to_string(d.dir.join("scenario.toml")) else {
+        let Ok(theirs) = std::fs::read_to_string(theirs_folder.scenario()) else {
             continue;
         };
         if settle_inputs(&theirs).as_ref() != Some(&mine) {
@@ -371,21 +356,21 @@ fn reuse_settle(c: &Case, text: &str, source: &Path, cases: &[Case]) -> Result<O
         if checkpoint::SavedState::load(&donor)?.numerics.friction != mu {
             continue;
         }
-        let io = |e: std::io::Error| format!("{}: {e}", settle.display());
-        std::fs::create_dir_all(&settle).map_err(io)?;
+        let io = |e: std::io::Error| format!("{}: {e}", settle.dir().display());
+        std::fs::create_dir_all(settle.dir()).map_err(io)?;
         let copy = |from: &Path| -> Result<(), String> {
-            let to = settle.join(from.file_name().expect("a file"));
+            let to = settle.dir().join(from.file_name().expect("a file"));
             std::fs::copy(from, &to)
                 .map(|_| ())
                 .map_err(|e| format!("{} → {}: {e}", from.display(), to.display()))
         };
-        let log = d.dir.join(experiment::SETTLE_DIR).join("generation.csv");
+        let log = theirs_folder.settle().generation_csv();
         if log.exists() {
             copy(&log)?;
         }
         // The rubble last: its presence is what the experiment looks for.
         copy(&checkpoint::existing(&donor))?;
-        std::fs::write(settle.join(SETTLE_REUSED_FROM), format!("{}\n", d.dir.display())).map_err(io)?;
+        std::fs::write(settle.reused_from(), format!("{}\n", d.dir.display())).map_err(io)?;
         return Ok(Some(d.dir.clone()));
     }
     Ok(None)
@@ -412,7 +397,7 @@ fn rubble_of(
         return Ok((base.join(p), text));
     }
     let dir = root.join("runs").join(&r.name).join("generate");
-    let path = dir.join("rubble.json");
+    let path = RunFolder::new(&dir).rubble();
     if checkpoint::exists(&path) {
         return Ok((path, text));
     }
@@ -435,7 +420,7 @@ fn rubble_of(
     if checkpoint::exists(&path) {
         return Ok((path, text));
     }
-    let rec = if checkpoint::exists(&dir.join("checkpoint.json")) {
+    let rec = if checkpoint::exists(&RunFolder::new(&dir).checkpoint()) {
         say(&format!("{}: resuming the generation in {}", r.name, dir.display()));
         experiment::resume(&dir, ctl)
     } else {
@@ -638,7 +623,7 @@ pub fn run_stage(
     say(&format!("{}: {} cases", m.name, cases.len()));
     let variants = m.variants();
     let read_summary = |c: &Case| -> Result<Summary, String> {
-        let done = c.dir.join("summary.json");
+        let done = RunFolder::new(&c.dir).summary();
         serde_json::from_str(&std::fs::read_to_string(&done).map_err(|e| e.to_string())?)
             .map_err(|e| format!("{}: {e}", done.display()))
     };
@@ -652,7 +637,7 @@ pub fn run_stage(
     let finished_on_disk = || -> Result<Vec<Finished>, String> {
         cases
             .iter()
-            .filter(|c| c.dir.join("summary.json").exists())
+            .filter(|c| RunFolder::new(&c.dir).summary().exists())
             .map(|c| {
                 Ok(Finished {
                     case: c.clone(),
@@ -682,7 +667,7 @@ pub fn run_stage(
         .filter(|&i| {
             let c = &cases[i];
             run_missing
-                && !c.dir.join("summary.json").exists()
+                && !RunFolder::new(&c.dir).summary().exists()
                 && (only.is_empty() || only.iter().any(|s| s.selects(c)))
         })
         .collect();
@@ -733,7 +718,7 @@ pub fn run_stage(
             }
         };
         // Another sweep may have finished it since this one looked.
-        if c.dir.join("summary.json").exists() {
+        if RunFolder::new(&c.dir).summary().exists() {
             return Ok(());
         }
         say(&format!(
@@ -746,7 +731,7 @@ pub fn run_stage(
             c.friction,
             c.dir.display()
         ));
-        let resumable = checkpoint::exists(&c.dir.join("checkpoint.json")) && c.engine == "native";
+        let resumable = checkpoint::exists(&RunFolder::new(&c.dir).checkpoint()) && c.engine == "native";
         let outcome = if resumable {
             experiment::resume(&c.dir, ctl)
         } else {
@@ -765,7 +750,8 @@ pub fn run_stage(
             // case (an unstable variant, say) is reported and the others go on.
             Err(
                 e @ experiment::ExperimentError::Phase(
-                    crate::punch::PhaseError::Interrupted { .. } | crate::punch::PhaseError::Stopped { .. },
+                    crate::experiment::phase::PhaseError::Interrupted { .. }
+                    | crate::experiment::phase::PhaseError::Stopped { .. },
                 ),
             ) => Err(format!(
                 "case {}: {e} (or run the same sweep again: it resumes this case and goes on with the rest)",

@@ -7,8 +7,9 @@
 //! against the scatter between random rubbles.
 
 use super::{Manifest, RubbleEntry};
-use crate::punch::GenerationOutcome;
-use crate::report::KeelGeometry;
+use crate::analysis::keel::KeelGeometry;
+use crate::experiment::generation::GenerationOutcome;
+use crate::experiment::run_folder::RunFolder;
 use crate::scenario::Scenario;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -41,8 +42,8 @@ pub fn generate_dir(root: &Path, r: &RubbleEntry) -> PathBuf {
 
 /// Reads a finished generation folder; None if it has not finished.
 fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
-    let path = dir.join("experiment.json");
-    if !crate::checkpoint::exists(&dir.join("rubble.json")) || !path.exists() {
+    let path = RunFolder::new(dir).record();
+    if !crate::checkpoint::exists(&RunFolder::new(dir).rubble()) || !path.exists() {
         return Ok(None);
     }
     let rec: crate::experiment::ExperimentRecord =
@@ -55,7 +56,7 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
         Some(k) => k,
         None => crate::report::analyse_rubble(dir)?,
     };
-    let scen = dir.join("scenario.toml");
+    let scen = RunFolder::new(dir).scenario();
     let text = std::fs::read_to_string(&scen).map_err(|e| format!("{}: {e}", scen.display()))?;
     let sc = Scenario::parse(&text, &scen.display().to_string()).map_err(|e| e.to_string())?;
     let d = crate::dynamics::Numerics::default();
@@ -80,7 +81,7 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
 type Formation = (f64, f64, u32);
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let (m, sd, _) = super::table2_report::mean_sd_ci(v);
+    let (m, sd, _) = crate::stats::mean_sd_ci(v);
     (m, sd)
 }
 
@@ -100,7 +101,7 @@ fn pm(v: &[f64], scale: f64, digits: usize) -> String {
 pub fn run(
     m: &Manifest,
     base: &Path,
-    ctl: &crate::punch::Control,
+    ctl: &crate::experiment::phase::Control,
     run_missing: bool,
     only: &[String],
     command_manifest: &str,

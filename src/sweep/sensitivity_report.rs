@@ -4,7 +4,8 @@
 //! rubble formed at) and the keel it punched (h_δ0, porosity), and the mean
 //! change of each variant over the rubbles. Every number is read from the run folders.
 
-use super::{percent, relative_change, Finished, Manifest};
+use super::{percent, Finished, Manifest};
+use crate::stats::{mean_and_range, relative_change};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -77,7 +78,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let _ = writeln!(md, "| variant | runs | mean change | range |");
     let _ = writeln!(md, "|---|---|---|---|");
     for (v, ds) in &by_variant {
-        let (mean, lo, hi) = super::mean_and_range(ds);
+        let (mean, lo, hi) = mean_and_range(ds);
         let _ = writeln!(
             md,
             "| {v} | {} | {} | {} … {} |",

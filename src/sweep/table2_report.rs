@@ -4,6 +4,8 @@
 //! against h_δ0 and against porosity. Every number is read from the sweep's run folders.
 
 use super::{Finished, Manifest};
+use crate::experiment::run_folder::RunFolder;
+use crate::stats::mean_sd_ci;
 use crate::svg::{self, Series};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -32,35 +34,6 @@ fn plural(n: usize) -> &'static str {
     } else {
         "s"
     }
-}
-
-/// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom (table to 30,
-/// then the normal's 1.96).
-pub fn t975(dof: usize) -> f64 {
-    const T: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
-        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
-    ];
-    if dof == 0 {
-        f64::NAN
-    } else {
-        T.get(dof - 1).copied().unwrap_or(1.96)
-    }
-}
-
-/// Mean, sample standard deviation and the half-width of the 95 % confidence interval of the
-/// mean (t-distribution); NaN where the sample is too small.
-pub fn mean_sd_ci(v: &[f64]) -> (f64, f64, f64) {
-    let n = v.len();
-    if n == 0 {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    }
-    let m = v.iter().sum::<f64>() / n as f64;
-    if n < 2 {
-        return (m, f64::NAN, f64::NAN);
-    }
-    let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
-    (m, sd, t975(n - 1) * sd / (n as f64).sqrt())
 }
 
 fn kpa(v: f64) -> String {
@@ -154,7 +127,8 @@ fn paired_as_saved<'a>(formed: &[&'a Finished], runs: &[&'a Finished]) -> Vec<(&
 /// Rubble by rubble, the change of τ_δ0 (and of F_MAX and h_δ0 behind it) from punching the
 /// rubble as it formed to punching it formed again at `mu_low`, and the mean change.
 fn formation_pairs_table(md: &mut String, mu_low: f64, pairs: &[(&Finished, &Finished)]) {
-    use super::{percent, relative_change};
+    use super::percent;
+    use crate::stats::{mean_and_range, relative_change};
     let _ = writeln!(
         md,
         "Rubble by rubble, against the same rubble punched at the same μ as it formed (its base \
@@ -196,7 +170,7 @@ fn formation_pairs_table(md: &mut String, mu_low: f64, pairs: &[(&Finished, &Fin
     }
     if !changes.is_empty() {
         let rubbles: std::collections::BTreeSet<&str> = pairs.iter().map(|p| p.1.case.rubble.as_str()).collect();
-        let (mean, lo, hi) = super::mean_and_range(&changes);
+        let (mean, lo, hi) = mean_and_range(&changes);
         let _ = writeln!(
             md,
             "\nMean change of τ_δ0 over {} pair{} on {} rubble{}: {} (from {} to {}).\n",
@@ -632,7 +606,7 @@ fn recorded_fraction(steps: u64, simulated_s: f64, dt_s: f64) -> f64 {
 
 /// Simulated duration of a finished punch (s), from the last row of its force record.
 fn punch_duration_s(dir: &Path, start_time: f64) -> Option<f64> {
-    let text = std::fs::read_to_string(dir.join("force.csv")).ok()?;
+    let text = std::fs::read_to_string(RunFolder::new(dir).force_csv()).ok()?;
     let last = text.lines().last()?;
     let t: f64 = last.split(',').nth(1)?.parse().ok()?;
     Some(t - start_time)
@@ -640,14 +614,11 @@ fn punch_duration_s(dir: &Path, start_time: f64) -> Option<f64> {
 
 /// The generation record of rubble entry `r`: from its generation folder, or for a given rubble
 /// from the run folder the rubble was saved in.
-fn generation_of(root: &Path, r: &super::RubbleEntry) -> Option<crate::punch::GenerationOutcome> {
-    let folder = match &r.rubble {
-        Some(p) => root.join(p).parent()?.to_path_buf(),
-        None => root.join("runs").join(&r.name).join("generate"),
-    };
-    let rec: crate::experiment::ExperimentRecord =
-        serde_json::from_str(&std::fs::read_to_string(folder.join("experiment.json")).ok()?).ok()?;
-    rec.generation
+fn generation_of(root: &Path, r: &super::RubbleEntry) -> Option<crate::experiment::generation::GenerationOutcome> {
+    RunFolder::new(super::rubbles_report::generate_dir(root, r))
+        .read_record()
+        .ok()?
+        .generation
 }
 
 /// "## Compute": the wall time of each rubble's generation and punches, and in all; records
@@ -727,18 +698,6 @@ fn compute_section(md: &mut String, root: &Path, m: &Manifest, finished: &[&Fini
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn confidence_interval_of_a_known_sample() {
-        // 1, 2, 3, 4, 5: mean 3, sd √2.5, half-width t(4) sd/√5 = 2.776 · 0.7071.
-        let (m, sd, ci) = mean_sd_ci(&[1.0, 2.0, 3.0, 4.0, 5.0]);
-        assert_eq!(m, 3.0);
-        assert!((sd - 2.5f64.sqrt()).abs() < 1e-12);
-        assert!((ci - 2.776 * (2.5f64 / 5.0).sqrt()).abs() < 1e-12);
-        let (m, sd, ci) = mean_sd_ci(&[4.0]);
-        assert!(m == 4.0 && sd.is_nan() && ci.is_nan());
-        assert_eq!(t975(100), 1.96);
-    }
 
     #[test]
     fn the_rise_with_mu_is_judged_over_the_mu_that_have_runs() {

@@ -3,7 +3,8 @@
 //! time per simulated second, a picture of error against cost, and the picks that follow
 //! from the measurements by a stated rule. Every number is read from the run folders.
 
-use super::{percent, punch_simulated_s, relative_change, Finished, Manifest};
+use super::{percent, punch_simulated_s, Finished, Manifest};
+use crate::stats::relative_change;
 use crate::svg::{self, Series};
 use std::fmt::Write as _;
 use std::path::Path;

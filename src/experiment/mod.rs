@@ -1,16 +1,26 @@
 //! The punch-through experiment as one job: generate a rubble, punch it, analyse it. Every run
 //! folder holds the scenario it ran (`scenario.toml`), its plan (`plan.json`), and, while a
 //! phase is under way, `checkpoint.json`; `keelsim resume DIR` continues from there.
+//!
+//! Its phases: [`generation`] (and the re-settle before a punch), [`punch`](mod@punch) (by the native
+//! engine, or by the rapier model of [`crosscheck`]), and what they share, [`phase`] (run
+//! control, checkpoints, records).
+
+pub mod crosscheck;
+pub mod generation;
+pub mod phase;
+pub mod punch;
+pub mod run_folder;
 
 use crate::checkpoint::{self, SavedState};
-use crate::crosscheck::RapierScene;
 use crate::dynamics::Numerics;
-use crate::punch::{
-    adopt_boundaries, adopt_numerics, generate, punch, Control, GenerationOutcome, PhaseError, PhaseProgress,
-    PunchOutcome,
-};
 use crate::scenario::{LoadError, Scenario};
 use crate::world::World;
+use crosscheck::RapierScene;
+use generation::{generate, GenerationOutcome};
+use phase::{adopt_boundaries, adopt_numerics, Control, PhaseError, PhaseProgress};
+use punch::{punch, PunchOutcome};
+use run_folder::RunFolder;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -52,11 +62,11 @@ pub struct ExperimentRecord {
     #[serde(default)]
     pub engine: Option<String>,
     #[serde(default)]
-    pub rapier: Option<crate::crosscheck::RapierSettings>,
+    pub rapier: Option<crate::settings::RapierSettings>,
     /// The generated rubble's keel (h, h_δ0, porosity), where the scenario has a pool and an
     /// indenter to measure it by.
     #[serde(default)]
-    pub keel: Option<crate::report::KeelGeometry>,
+    pub keel: Option<crate::analysis::keel::KeelGeometry>,
     /// The re-settle before the punch (`settle_friction`), when it ran: the
     /// punch's rubble is then `<run>/settle/rubble.json`.
     #[serde(default)]
@@ -76,13 +86,13 @@ pub fn start(
     ctl: &Control,
 ) -> Result<ExperimentRecord, ExperimentError> {
     std::fs::create_dir_all(dir).map_err(other)?;
-    checkpoint::write_file_whole(&dir.join("scenario.toml"), text).map_err(other)?;
+    checkpoint::write_file_whole(&RunFolder::new(dir).scenario(), text).map_err(other)?;
     checkpoint::write_file_whole(
-        &dir.join("plan.json"),
+        &RunFolder::new(dir).plan(),
         serde_json::to_string_pretty(&plan).map_err(other)?,
     )
     .map_err(other)?;
-    checkpoint::remove(&dir.join("checkpoint.json"));
+    checkpoint::remove(&RunFolder::new(dir).checkpoint());
     let record = ExperimentRecord {
         scenario: name.into(),
         ..Default::default()
@@ -93,11 +103,11 @@ pub fn start(
 
 /// Continues the run in `dir` from its checkpoint (or from the last finished phase).
 pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentError> {
-    let text = std::fs::read_to_string(dir.join("scenario.toml"))
+    let text = std::fs::read_to_string(RunFolder::new(dir).scenario())
         .map_err(|e| other(format!("{}: not a keelsim run folder ({e})", dir.display())))?;
     let plan: Plan =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).map_err(other)?).map_err(other)?;
-    let record_path = dir.join("experiment.json");
+        serde_json::from_str(&std::fs::read_to_string(RunFolder::new(dir).plan()).map_err(other)?).map_err(other)?;
+    let record_path = RunFolder::new(dir).record();
     let record: ExperimentRecord = match std::fs::read_to_string(&record_path) {
         Ok(t) => serde_json::from_str(&t).map_err(|e| {
             other(format!(
@@ -120,8 +130,8 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
             dir.display()
         )));
     }
-    let ckpt = dir.join("checkpoint.json");
-    let settle_ckpt = dir.join(SETTLE_DIR).join("checkpoint.json");
+    let ckpt = RunFolder::new(dir).checkpoint();
+    let settle_ckpt = RunFolder::new(dir).settle().checkpoint();
     remove_unfinished_writes(&[ckpt.clone(), settle_ckpt.clone()]);
     let saved = if checkpoint::exists(&ckpt) {
         Some(SavedState::load(&ckpt).map_err(other)?)
@@ -148,7 +158,7 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
             dir.display()
         );
     }
-    let name = dir.join("scenario.toml").display().to_string();
+    let name = RunFolder::new(dir).scenario().display().to_string();
     continue_plan(&text, &name, &plan, dir, ctl, saved, record)
 }
 
@@ -169,16 +179,8 @@ fn remove_unfinished_writes(states: &[PathBuf]) {
     }
 }
 
-/// Subfolder of a punch run where the rubble re-settles at the punch μ.
-pub const SETTLE_DIR: &str = "settle";
-
-/// The re-settled rubble of the punch run in `dir`.
-fn settled_rubble(dir: &Path) -> PathBuf {
-    dir.join(SETTLE_DIR).join("rubble.json")
-}
-
 /// The warning of a generation (or re-settle) that reached `max_duration` still moving.
-fn warn_unsettled(what: &str, then: &str, g: &crate::punch::GenerationSettings, out: &GenerationOutcome) {
+fn warn_unsettled(what: &str, then: &str, g: &crate::settings::GenerationSettings, out: &GenerationOutcome) {
     if !out.settled {
         eprintln!(
             "keelsim: warning: {what} reached rubble.max_duration_s = {} s with rms speed {:.4} m/s above rubble.settle_speed_m_s = {} m/s; {then}",
@@ -195,7 +197,7 @@ fn warn_unsettled(what: &str, then: &str, g: &crate::punch::GenerationSettings, 
 /// own buoyancy while the indenter moves (at full scale the keel bottom rose 0.3–0.6 m within
 /// δ = 200 mm at μ = 0.1 on a rubble formed at μ = 0.3), and h_δ0 and η measured on the saved
 /// state no longer describe the rubble that is punched.
-pub fn settle_friction(settings: &crate::punch::PunchSettings, mu_saved: f64) -> Option<f64> {
+pub fn settle_friction(settings: &crate::settings::PunchSettings, mu_saved: f64) -> Option<f64> {
     match (settings.settle_friction, settings.friction) {
         (Some(m), _) => (m != mu_saved).then_some(m),
         (None, Some(mu)) => (settings.settle_at_lower_friction && mu < mu_saved).then_some(mu),
@@ -214,7 +216,7 @@ fn settle_at_punch_friction(
     scenario: &Scenario,
     name: &str,
     physics: &crate::dynamics::Physics,
-    settings: &crate::punch::PunchSettings,
+    settings: &crate::settings::PunchSettings,
     w: World,
     dir: &Path,
     ctl: &Control,
@@ -226,8 +228,8 @@ fn settle_at_punch_friction(
     };
     // Punched at the punch μ; without one, at the μ the rubble was saved with.
     let punch_mu = settings.friction.unwrap_or(mu_saved);
-    let settle_dir = dir.join(SETTLE_DIR);
-    let done = settled_rubble(dir);
+    let settle_dir = RunFolder::new(dir).settle().dir().to_path_buf();
+    let done = RunFolder::new(dir).settle().rubble();
     if checkpoint::exists(&done) {
         // Re-settled before (an earlier leg of this run, or copied from another run by a
         // sweep): record it now, so that a punch interrupted from here resumes knowing it.
@@ -253,7 +255,7 @@ fn settle_at_punch_friction(
             "{name}: the rubble saved with μ = {mu_saved} re-settles at μ = {mu} first ({why}), which needs the scenario's [rubble] settings (drag, settle speed, durations); add [rubble] or {fix}"
         ))
     })?;
-    let ckpt = settle_dir.join("checkpoint.json");
+    let ckpt = RunFolder::new(&settle_dir).checkpoint();
     let (mut world, progress) = if checkpoint::exists(&ckpt) {
         let saved = SavedState::load(&ckpt).map_err(other)?;
         let progress: Option<PhaseProgress> = serde_json::from_value(saved.phase.clone()).ok();
@@ -289,35 +291,14 @@ fn settle_at_punch_friction(
     Ok((world, true))
 }
 
-/// Fills in the re-settle of a punch run whose record lacks it from `<run>/settle/rubble.json`:
-/// a punch with a re-settled rubble started from it. Records that keelsim wrote before
-/// 2026-12-13 lack it when the re-settle had been copied by a sweep (or finished in an earlier
-/// leg) and the punch was then interrupted and resumed. Points a finished punch's `rubble` at
-/// the re-settled rubble too. Returns whether the record changed.
-pub fn recover_settle(dir: &Path, record: &mut ExperimentRecord) -> Result<bool, String> {
-    let settled = settled_rubble(dir);
-    if record.settle.is_some() || !checkpoint::exists(&settled) {
-        return Ok(false);
-    }
-    record.settle = Some(settle_outcome(&SavedState::load(&settled)?, &settled)?);
-    if record.punch.is_some() {
-        record.rubble = Some(settled);
-    }
-    Ok(true)
-}
-
 /// The re-settle's record kept in its rubble (`path`) as the saved state's phase.
 fn settle_outcome(saved: &SavedState, path: &Path) -> Result<GenerationOutcome, String> {
     serde_json::from_value(saved.phase.clone())
         .map_err(|e| format!("{}: no re-settle record in its phase: {e}", path.display()))
 }
 
-pub(crate) fn save_record(dir: &Path, r: &ExperimentRecord) -> Result<(), ExperimentError> {
-    checkpoint::write_file_whole(
-        &dir.join("experiment.json"),
-        serde_json::to_string_pretty(r).map_err(other)?,
-    )
-    .map_err(other)
+fn save_record(dir: &Path, r: &ExperimentRecord) -> Result<(), ExperimentError> {
+    RunFolder::new(dir).write_record(r).map_err(other)
 }
 
 fn continue_plan(
@@ -346,7 +327,7 @@ fn continue_plan(
         .as_ref()
         .and_then(|s| serde_json::from_value(s.phase.clone()).ok());
     let in_phase = |p: &str| progress.as_ref().is_some_and(|x| x.phase == p);
-    let rubble_path = dir.join("rubble.json");
+    let rubble_path = RunFolder::new(dir).rubble();
 
     // Phase 1: generation.
     if matches!(plan, Plan::Generate | Plan::Full) && record.generation.is_none() {
@@ -366,7 +347,10 @@ fn continue_plan(
         warn_unsettled("generation", "the rubble is saved as it is", &g, &out);
         record.generation = Some(out);
         record.rubble = Some(rubble_path.clone());
-        record.keel = crate::report::keel_of(&world, &scenario, name).ok();
+        record.keel = scenario
+            .keel_scene(name)
+            .ok()
+            .map(|scene| crate::analysis::keel::keel_of(&world, &scene));
         save_record(dir, &record)?;
     }
     if matches!(plan, Plan::Generate) {
@@ -418,7 +402,7 @@ fn continue_plan(
             let (w, settled) =
                 settle_at_punch_friction(&scenario, name, &physics, &settings, load()?, dir, ctl, &mut record)?;
             if settled {
-                used = settled_rubble(dir);
+                used = RunFolder::new(dir).settle().rubble();
             }
             let mut scene = RapierScene::new(w, &rapier).map_err(other)?;
             scene.settle().map_err(|e| PhaseError::Unstable {
@@ -428,9 +412,9 @@ fn continue_plan(
             record.punch = Some(punch(&mut scene, &settings, dir, ctl, None)?);
         } else {
             let (mut world, resume_progress) = if in_phase("punch") {
-                recover_settle(dir, &mut record).map_err(other)?;
+                RunFolder::new(dir).recover_settle(&mut record).map_err(other)?;
                 if record.settle.is_some() {
-                    used = settled_rubble(dir);
+                    used = RunFolder::new(dir).settle().rubble();
                 }
                 (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
             } else {
@@ -445,7 +429,7 @@ fn continue_plan(
                 let (w, settled) =
                     settle_at_punch_friction(&scenario, name, &physics, &settings, w, dir, ctl, &mut record)?;
                 if settled {
-                    used = settled_rubble(dir);
+                    used = RunFolder::new(dir).settle().rubble();
                 }
                 (w, None)
             };

@@ -26,60 +26,16 @@
 //! run's own code (`punch::PunchEngine`).
 
 use crate::adapter::{from_parry, from_parry_rotation, to_parry, to_parry_rotation};
-use crate::punch::PunchEngine;
+use crate::experiment::punch::PunchEngine;
 use crate::scene::boundary::Plane;
 use crate::scene::{Boundary, BoundaryKind};
+use crate::settings::{FrictionModel, RapierSettings};
 use crate::world::{Instability, World};
 use nalgebra::{Unit, Vector3};
 use rapier3d_f64::prelude::{
     CoefficientCombineRule, ColliderBuilder, ColliderHandle, MassProperties, PairContacts, PhysicsWorld,
     RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
 };
-use serde::{Deserialize, Serialize};
-
-/// rapier's friction model (its `FrictionModel`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum FrictionModel {
-    /// One Coulomb friction constraint per contact point.
-    Coulomb,
-    /// One friction constraint per group of 4 contacts plus a twist constraint (faster, less
-    /// accurate; rapier's default).
-    Simplified,
-}
-
-/// rapier's numerics (`[rapier]` in a scenario).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RapierSettings {
-    /// Time step Δt (s).
-    pub dt: f64,
-    /// Solver substeps per step (`num_solver_iterations`).
-    pub substeps: usize,
-    /// Natural frequency (Hz) and damping ratio of the soft contact constraint.
-    pub contact_natural_frequency: f64,
-    pub contact_damping_ratio: f64,
-    pub friction_model: FrictionModel,
-    /// rapier's contact recycling (reuse contacts of pairs that barely moved).
-    pub contact_recycling: bool,
-    /// Time the saved rubble settles on rapier's own contacts, indenter held, before the
-    /// punch starts (s): the native rubble's small penalty overlaps are pushed apart by
-    /// rapier's position correction, and this lets that transient die out first.
-    pub settle: f64,
-}
-
-impl Default for RapierSettings {
-    /// Chosen by the convergence check of `validation/crosscheck.md`.
-    fn default() -> Self {
-        RapierSettings {
-            dt: 2.0e-3,
-            substeps: 8,
-            contact_natural_frequency: 30.0,
-            contact_damping_ratio: 10.0,
-            friction_model: FrictionModel::Coulomb,
-            contact_recycling: false,
-            settle: 1.0,
-        }
-    }
-}
 
 /// Thickness of the sheet slab in the rapier model (m): blocks only touch its bottom.
 const SHEET_THICKNESS: f64 = 1.0;

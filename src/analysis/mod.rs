@@ -3,6 +3,8 @@
 //! v_r(r, y), the keel-bottom profile v_b(r), compaction and the failure angle α_t. Every
 //! rule is a small pure function, documented with its parameters and tested on synthetic data.
 
+pub mod keel;
+
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 

@@ -1,0 +1,307 @@
+//! The punch (method §3.2): the indenter is pushed down through the rubble by `delta_max`
+//! and F(δ) is recorded, averaged over each record interval, with VTK snapshots and block
+//! poses at the field δ; the same loop drives the native engine and the rapier model
+//! (`PunchEngine`).
+
+use super::phase::{bar, checkpoint_or_stop, io, open_csv, Control, PhaseError, PhaseProgress};
+use super::run_folder::RunFolder;
+use crate::checkpoint;
+use crate::dynamics::Numerics;
+use crate::output::write_vtk_mesh;
+use crate::scene::BoundaryKind;
+use crate::settings::PunchSettings;
+use crate::world::{Instability, World};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+/// The far-field mask of `punch.active_radius_m`: block j is fixed when its centroid's
+/// horizontal distance from the indenter axis (the y axis), r_j = √(x_j² + z_j²), exceeds
+/// `radius`.
+pub fn far_field_mask(w: &World, radius: f64) -> Vec<bool> {
+    w.bodies
+        .position
+        .iter()
+        .map(|c| (c.x * c.x + c.z * c.z).sqrt() > radius)
+        .collect()
+}
+
+/// Running sums of the open force-record interval and the next δ thresholds.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PunchAccumulator {
+    pub sum_indenter: f64,
+    pub sum_sheet: f64,
+    pub sum_walls: f64,
+    pub samples: u64,
+    pub next_record: usize,
+    pub next_snapshot: usize,
+    pub next_field: usize,
+    /// Face–element clippings done by the native contact kernel so far (its work, counted
+    /// the same on any machine; 0 for the rapier model).
+    #[serde(default)]
+    pub element_pair_tests: u64,
+    pub snapshots: Vec<(String, f64)>,
+}
+
+/// Block poses at some δ during the punch (for displacement fields).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PoseSample {
+    pub delta: f64,
+    pub time: f64,
+    /// World vertices of every block, flattened per block.
+    pub vertices: Vec<Vec<[f64; 3]>>,
+}
+
+/// Outcome of a punch.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PunchOutcome {
+    pub start_time: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub friction: f64,
+    /// The native numerics of the punch (absent in records written before it was kept).
+    #[serde(default)]
+    pub numerics: Option<Numerics>,
+    /// `punch.active_radius_m` and the number of blocks it held fixed.
+    #[serde(default)]
+    pub active_radius_m: Option<f64>,
+    #[serde(default)]
+    pub fixed_blocks: usize,
+    /// Face–element clippings of the native contact kernel over the punch: the work of the
+    /// punch independent of the machine and its load (0 for rapier and for records written
+    /// before it was counted).
+    #[serde(default)]
+    pub element_pair_tests: u64,
+}
+
+/// World vertices of every block.
+pub fn block_vertices(w: &World) -> Vec<Vec<[f64; 3]>> {
+    (0..w.bodies.len())
+        .map(|j| w.block_vertices(j).iter().map(|p| [p.x, p.y, p.z]).collect())
+        .collect()
+}
+
+/// What the punch needs of a model of the scene: the native engine (`World`), or the rapier
+/// cross-check (`crosscheck::RapierScene`), which keeps a `World` as its description of the
+/// scene (boundaries, indenter motion, block poses) and moves the blocks itself.
+pub trait PunchEngine {
+    /// The scene as a native world: time, step count, boundaries, block poses.
+    fn scene(&self) -> &World;
+    fn scene_mut(&mut self) -> &mut World;
+    /// One time step.
+    fn advance(&mut self) -> Result<(), Instability>;
+    /// Force of the blocks on boundary k over the last step (N).
+    fn boundary_force(&self, k: usize) -> Vector3<f64>;
+    /// Block–block friction μ of the punch.
+    fn set_friction(&mut self, mu: f64);
+    fn friction(&self) -> f64;
+    /// Whether `checkpoint` can save a state that `keelsim resume` continues.
+    fn resumable(&self) -> bool;
+    /// Holds the blocks with `mask[j]` fixed for the rest of the run (see
+    /// `World::fix_blocks`).
+    fn fix_blocks(&mut self, mask: Vec<bool>) -> Result<(), String>;
+}
+
+impl PunchEngine for World {
+    fn scene(&self) -> &World {
+        self
+    }
+    fn scene_mut(&mut self) -> &mut World {
+        self
+    }
+    fn advance(&mut self) -> Result<(), Instability> {
+        self.step()
+    }
+    fn boundary_force(&self, k: usize) -> Vector3<f64> {
+        self.boundary_force[k]
+    }
+    fn set_friction(&mut self, mu: f64) {
+        self.numerics.friction = mu;
+    }
+    fn friction(&self) -> f64 {
+        self.numerics.friction
+    }
+    fn resumable(&self) -> bool {
+        true
+    }
+    fn fix_blocks(&mut self, mask: Vec<bool>) -> Result<(), String> {
+        World::fix_blocks(self, mask)
+    }
+}
+
+/// Pushes the indenter from its current position by `delta_max` with the scenario's speed
+/// and acceleration, starting now. Writes `force.csv` (one row per `record_interval` of δ:
+/// the mean forces over that interval), `poses_delta_XXXmm.json` at the field δ, VTK
+/// snapshots, and checkpoints (if the engine can).
+pub fn punch<E: PunchEngine>(
+    e: &mut E,
+    p: &PunchSettings,
+    dir: &Path,
+    ctl: &Control,
+    resume: Option<&PhaseProgress>,
+) -> Result<PunchOutcome, PhaseError> {
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let wall = Instant::now();
+    let w = e.scene();
+    let k = w
+        .boundaries
+        .iter()
+        .position(|b| matches!(b.kind, BoundaryKind::Indenter { .. }))
+        .ok_or_else(|| PhaseError::Io("the scenario has no [indenter] to punch with".into()))?;
+    let sheet = w
+        .boundaries
+        .iter()
+        .position(|b| matches!(b.kind, BoundaryKind::Sheet { .. }));
+    let walls: Vec<usize> = w
+        .boundaries
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| matches!(b.kind, BoundaryKind::HalfSpace { .. }))
+        .map(|(i, _)| i)
+        .collect();
+    let start_time = resume.map_or(w.time, |r| r.started_at);
+    let (steps_before, wall_before) = resume.map_or((0, 0.0), |p| (p.steps_before, p.wall_before_s));
+    if resume.is_none() {
+        if let Some(mu) = p.friction {
+            e.set_friction(mu);
+        }
+        let w = e.scene_mut();
+        w.drag = None;
+        if let BoundaryKind::Indenter { motion, .. } = &mut w.boundaries[k].kind {
+            motion.start_time = start_time;
+            motion.max_displacement = p.delta_max;
+        }
+        if let Some(r) = p.active_radius {
+            let mask = far_field_mask(e.scene(), r);
+            e.fix_blocks(mask).map_err(PhaseError::Io)?;
+        }
+    }
+    let delta_of = |w: &World| match &w.boundaries[k].kind {
+        BoundaryKind::Indenter { motion, .. } => motion.displacement_and_speed(w.time).0,
+        _ => unreachable!(),
+    };
+    let csv_path = RunFolder::new(dir).force_csv();
+    let mut csv = open_csv(
+        &csv_path,
+        "delta_m,time_s,indenter_force_n,sheet_force_n,wall_force_n,samples",
+        resume.map(|r| r.csv_bytes),
+    )?;
+    let mut acc = resume.and_then(|r| r.punch.clone()).unwrap_or_default();
+    let n_records = (p.delta_max / p.record_interval).round() as usize;
+    let pb = bar(ctl, (p.delta_max * 1000.0).round() as u64, "mm", "punch", dir);
+    let mut last_ckpt = Instant::now();
+    let step0 = e.scene().step_count;
+    if resume.is_none() {
+        write_vtk_mesh(&dir.join("punch_000mm.vtk"), e.scene()).map_err(io)?;
+        acc.snapshots.push(("punch_000mm.vtk".into(), 0.0));
+        acc.next_snapshot = 1;
+    }
+    while acc.next_record < n_records {
+        if let Err(err) = e.advance() {
+            csv.flush().map_err(io)?;
+            pb.abandon();
+            return Err(PhaseError::Unstable {
+                source: err,
+                dir: dir.to_path_buf(),
+            });
+        }
+        let f_indenter = e.boundary_force(k);
+        acc.sum_indenter += f_indenter.y;
+        acc.sum_sheet += sheet.map_or(0.0, |s| e.boundary_force(s).y);
+        acc.sum_walls += walls.iter().map(|&i| e.boundary_force(i).norm()).sum::<f64>();
+        acc.samples += 1;
+        acc.element_pair_tests += e.scene().stats.tested_element_pairs;
+        let w = e.scene();
+        let delta = delta_of(w);
+        let threshold = (acc.next_record + 1) as f64 * p.record_interval;
+        if delta >= threshold - 1e-12 {
+            let n = acc.samples as f64;
+            writeln!(
+                csv,
+                "{},{},{},{},{},{}",
+                threshold,
+                w.time,
+                acc.sum_indenter / n,
+                acc.sum_sheet / n,
+                acc.sum_walls / n,
+                acc.samples
+            )
+            .map_err(io)?;
+            acc.sum_indenter = 0.0;
+            acc.sum_sheet = 0.0;
+            acc.sum_walls = 0.0;
+            acc.samples = 0;
+            acc.next_record += 1;
+            pb.set_position((threshold * 1000.0).round() as u64);
+            pb.set_message(format!("F = {:.1} kN", f_indenter.y / 1e3));
+        }
+        if p.snapshot_interval > 0.0 && delta >= acc.next_snapshot as f64 * p.snapshot_interval - 1e-12 {
+            let name = format!(
+                "punch_{:03}mm.vtk",
+                (acc.next_snapshot as f64 * p.snapshot_interval * 1000.0).round() as u64
+            );
+            write_vtk_mesh(&dir.join(&name), w).map_err(io)?;
+            acc.snapshots.push((name, delta));
+            acc.next_snapshot += 1;
+        }
+        while acc.next_field < p.field_deltas.len() && delta >= p.field_deltas[acc.next_field] - 1e-12 {
+            let sample = PoseSample {
+                delta: p.field_deltas[acc.next_field],
+                time: w.time,
+                vertices: block_vertices(w),
+            };
+            let path = RunFolder::new(dir).poses(sample.delta);
+            checkpoint::write_file_whole(&path, serde_json::to_string(&sample).map_err(io)?).map_err(io)?;
+            acc.next_field += 1;
+        }
+        let progress = || PhaseProgress {
+            phase: "punch".into(),
+            started_at: start_time,
+            csv_bytes: 0,
+            punch: Some(acc.clone()),
+            punch_numerics: None,
+            steps_before: steps_before + w.step_count - step0,
+            wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
+        };
+        if e.resumable() {
+            checkpoint_or_stop(w, dir, &mut csv, &csv_path, progress, ctl, &mut last_ckpt, &pb)?;
+        } else if ctl.interrupt.load(Ordering::Relaxed) {
+            csv.flush().map_err(io)?;
+            pb.abandon();
+            return Err(PhaseError::Stopped {
+                time: w.time,
+                dir: dir.to_path_buf(),
+            });
+        }
+    }
+    pb.finish();
+    csv.flush().map_err(io)?;
+    let w = e.scene();
+    let series: Vec<String> = acc
+        .snapshots
+        .iter()
+        .map(|(n, d)| format!("    {{ \"name\": \"{n}\", \"time\": {d} }}"))
+        .collect();
+    std::fs::write(
+        RunFolder::new(dir).vtk_series(),
+        format!(
+            "{{\n  \"file-series-version\": \"1.0\",\n  \"files\": [\n{}\n  ]\n}}\n",
+            series.join(",\n")
+        ),
+    )
+    .map_err(io)?;
+    checkpoint::remove(&RunFolder::new(dir).checkpoint());
+    Ok(PunchOutcome {
+        start_time,
+        steps: steps_before + w.step_count - step0,
+        wall_time_s: wall_before + wall.elapsed().as_secs_f64(),
+        friction: e.friction(),
+        numerics: Some(w.numerics),
+        active_radius_m: p.active_radius,
+        fixed_blocks: w.fixed_mask().iter().filter(|&&f| f).count(),
+        element_pair_tests: acc.element_pair_tests,
+    })
+}

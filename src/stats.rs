@@ -1,0 +1,87 @@
+//! The statistics of the reports: means, sample standard deviations, Student-t confidence
+//! intervals of a mean, ranges, relative changes and medians. The t quantiles are a table
+//! (to three decimals, as the reports print them) rather than a statistics crate: the
+//! reports need one quantile of a few small samples.
+
+/// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom (table to 30,
+/// then the normal's 1.96).
+pub fn t975(dof: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+    ];
+    if dof == 0 {
+        f64::NAN
+    } else {
+        T.get(dof - 1).copied().unwrap_or(1.96)
+    }
+}
+
+/// Mean, sample standard deviation and the half-width of the 95 % confidence interval of the
+/// mean (t-distribution); NaN where the sample is too small.
+pub fn mean_sd_ci(v: &[f64]) -> (f64, f64, f64) {
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let m = v.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (m, f64::NAN, f64::NAN);
+    }
+    let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    (m, sd, t975(n - 1) * sd / (n as f64).sqrt())
+}
+
+/// Relative change a / b − 1 of two measured quantities, if both were measured.
+pub fn relative_change(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    Some(a? / b? - 1.0)
+}
+
+/// Mean, smallest and largest of `v` (NaN, +∞, −∞ when empty).
+pub fn mean_and_range(v: &[f64]) -> (f64, f64, f64) {
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
+    (v.iter().sum::<f64>() / v.len() as f64, lo, hi)
+}
+
+/// Median of `v` (sorted in place); NaN when empty.
+pub fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn confidence_interval_of_a_known_sample() {
+        // 1, 2, 3, 4, 5: mean 3, sd √2.5, half-width t(4) sd/√5 = 2.776 · 0.7071.
+        let (m, sd, ci) = mean_sd_ci(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert_eq!(m, 3.0);
+        assert!((sd - 2.5f64.sqrt()).abs() < 1e-12);
+        assert!((ci - 2.776 * (2.5f64 / 5.0).sqrt()).abs() < 1e-12);
+        let (m, sd, ci) = mean_sd_ci(&[4.0]);
+        assert!(m == 4.0 && sd.is_nan() && ci.is_nan());
+        assert_eq!(t975(100), 1.96);
+    }
+
+    #[test]
+    fn range_change_and_median_of_small_samples() {
+        assert_eq!(mean_and_range(&[2.0, 4.0, 9.0]), (5.0, 2.0, 9.0));
+        assert_eq!(relative_change(Some(3.0), Some(2.0)), Some(0.5));
+        assert_eq!(relative_change(None, Some(2.0)), None);
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!(median(&mut []).is_nan());
+    }
+}
