@@ -43,29 +43,42 @@ enum Command {
     Run {
         /// Scenario file. Omit it to run the built-in `scenarios/default.toml` (the quick punch-through case).
         file: Option<PathBuf>,
-        /// Output folder for blocks.csv, boundaries.csv and the VTK snapshots.
+        /// Output folder: blocks.csv, boundaries.csv and the VTK snapshots of a plain run; the
+        /// whole run folder (scenario, records, checkpoints, report) of a punch-through run.
+        /// A folder holding files of an earlier run is refused unless --force.
         #[arg(long, short, default_value = "out")]
         out: PathBuf,
+        /// Remove keelsim's files of an earlier run from --out first (other files are kept).
+        #[arg(long)]
+        force: bool,
         /// Override run.steps (number of steps; 0 writes the initial state only).
         #[arg(long, conflicts_with = "duration")]
         steps: Option<u64>,
         /// Override run.duration_s (simulated seconds).
         #[arg(long)]
         duration: Option<f64>,
-        /// No progress bar.
+        /// No progress (neither the bar on a terminal nor the lines of a log).
         #[arg(long)]
         quiet: bool,
     },
-    /// Generate a rubble from a scenario with [rubble] and save it as DIR/rubble.json.
+    /// Generate a rubble from a scenario with [rubble] and save it as OUT/rubble.json.
     Generate {
+        /// Scenario file (TOML) with [rubble] (docs/method.md §3.1).
         file: PathBuf,
+        /// Run folder: rubble.json, generation.csv, experiment.json, the scenario it ran. A
+        /// folder holding files of an earlier run is refused unless --force.
         #[arg(long, short, default_value = "out")]
         out: PathBuf,
+        /// Remove keelsim's files of an earlier run from --out first (other files are kept).
+        #[arg(long)]
+        force: bool,
+        /// No progress (neither the bar on a terminal nor the lines of a log).
         #[arg(long)]
         quiet: bool,
     },
     /// Punch a saved rubble with the scenario's indenter and [punch] settings.
     Punch {
+        /// Scenario file (TOML) with [indenter] and [punch]: the scene and numerics of the punch.
         file: PathBuf,
         /// The saved rubble (rubble.json written by `keelsim generate`).
         #[arg(long)]
@@ -77,8 +90,14 @@ enum Command {
         /// of the same scene (docs/method.md §5; numerics from the scenario's [rapier]).
         #[arg(long, value_enum, default_value_t = Engine::Native)]
         engine: Engine,
+        /// Run folder: force.csv, the report, VTK snapshots, the scenario it ran. A folder
+        /// holding files of an earlier run is refused unless --force.
         #[arg(long, short, default_value = "out")]
         out: PathBuf,
+        /// Remove keelsim's files of an earlier run from --out first (other files are kept).
+        #[arg(long)]
+        force: bool,
+        /// No progress (neither the bar on a terminal nor the lines of a log).
         #[arg(long)]
         quiet: bool,
     },
@@ -86,17 +105,19 @@ enum Command {
     /// engine × variant; finished cases are kept. Writes <name>_results.csv and the report
     /// beside the manifest.
     Sweep {
+        /// The ensemble's manifest (TOML; its format is documented in `keelsim::sweep`); run
+        /// folders, the results table and the report go beside it.
         manifest: PathBuf,
         /// Run nothing: rewrite the results table and the report from the finished cases.
         #[arg(long)]
         report_only: bool,
-        /// Punches run at the same time (2 pairs a serial rapier case with a native one on
-        /// this 2-core machine). The results do not depend on it.
+        /// Punches run at the same time (on two cores, 2 pairs a serial rapier case with a
+        /// native one). The results do not depend on it.
         #[arg(long, default_value_t = 1)]
         jobs: usize,
-        /// Run only these cases (comma-separated RUBBLE, RUBBLE/VARIANT or RUBBLE/VARIANT/MU,
-        /// names from the manifest, e.g. depth_2p1m/base/0.1); the results table and the
-        /// report still cover every finished case.
+        /// Run only these cases (comma-separated RUBBLE, RUBBLE/VARIANT, RUBBLE/VARIANT/MU or
+        /// RUBBLE/VARIANT/MU/ENGINE, names from the manifest, e.g. depth_2p1m/base/0.1); the
+        /// results table and the report still cover every finished case.
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
         /// What to run: the generations and the punches, only the generations, or only the
@@ -129,21 +150,28 @@ enum Command {
         /// --slurm: a further #SBATCH option, as written (e.g. --sbatch=--mem=8G); repeatable.
         #[arg(long, requires = "slurm", allow_hyphen_values = true)]
         sbatch: Vec<String>,
+        /// No progress (neither the bar on a terminal nor the lines of a log).
         #[arg(long)]
         quiet: bool,
     },
     /// Measure stability at the corners of the parameter ranges (docs/method.md §3) and write
     /// stability.md and stability.csv into OUT.
     Stability {
+        /// Folder for stability.md and stability.csv.
         #[arg(long, short, default_value = "validation")]
         out: PathBuf,
     },
     /// (Re)write the report of a finished punch run folder: summary.json, CSVs, SVGs; of a
     /// `generate` folder: the rubble's keel (h, h_δ0, porosity), kept in its experiment.json.
-    Analyse { dir: PathBuf },
+    Analyse {
+        /// The run folder (the --out of `keelsim run`, `generate` or `punch`).
+        dir: PathBuf,
+    },
     /// Continue an interrupted run from DIR/checkpoint.json.
     Resume {
+        /// The run folder of the interrupted run (its --out).
         dir: PathBuf,
+        /// No progress (neither the bar on a terminal nor the lines of a log).
         #[arg(long)]
         quiet: bool,
     },
@@ -280,7 +308,8 @@ fn report(record: &ExperimentRecord, dir: &std::path::Path) -> anyhow::Result<()
     let mut analysis = Ok(());
     if record.punch.is_some() {
         match keelsim::report::analyse(dir) {
-            Ok(s) => eprintln!(
+            Ok(s) => {
+                eprintln!(
                 "keelsim: {} blocks ({} tetrahedra): F_MAX = {} kN, h = {:.3} m, h_δ0 = {:.3} m, porosity = {:.3}, τ_δ0 = {} kPa",
                 s.blocks,
                 s.tetrahedra,
@@ -289,7 +318,13 @@ fn report(record: &ExperimentRecord, dir: &std::path::Path) -> anyhow::Result<()
                 s.h_delta0_m,
                 s.porosity,
                 s.tau_delta0_pa.map_or("–".into(), |t| format!("{:.3}", t / 1e3))
-            ),
+                );
+                if s.plateau_reached == Some(false) {
+                    eprintln!(
+                        "keelsim: warning: the force had not levelled off by the end of the punch (plateau_reached = false): F_MAX and τ_δ0 are the mean of a record still rising; punch further (punch.delta_max_m)"
+                    );
+                }
+            }
             Err(e) => {
                 analysis = Err(anyhow::anyhow!(
                     "the analysis of {} failed: {e} (the run itself is complete; `keelsim analyse {}` tries again)",
@@ -324,14 +359,58 @@ fn report(record: &ExperimentRecord, dir: &std::path::Path) -> anyhow::Result<()
     analysis
 }
 
+/// Makes `out` ready for a new run: a folder holding keelsim's files of an earlier run is
+/// refused (their records would mix with the new run's), or with `force` cleared of them;
+/// other files are left alone.
+fn prepare_out(out: &std::path::Path, force: bool) -> anyhow::Result<()> {
+    let old = keelsim::experiment::run_folder::keelsim_files(out).map_err(|e| anyhow::anyhow!(e))?;
+    if old.is_empty() {
+        return Ok(());
+    }
+    if !force {
+        let resumable = keelsim::checkpoint::exists(&keelsim::experiment::run_folder::RunFolder::new(out).checkpoint());
+        anyhow::bail!(
+            "{}: holds {} files of an earlier run (e.g. {}); {}add --force to remove them first, or choose another --out",
+            out.display(),
+            old.len(),
+            old[0].display(),
+            if resumable {
+                format!("it was interrupted: `keelsim resume {}` continues it; ", out.display())
+            } else {
+                String::new()
+            }
+        );
+    }
+    for p in &old {
+        if p.is_dir() {
+            std::fs::remove_dir_all(p)
+        } else {
+            std::fs::remove_file(p)
+        }
+        .map_err(|e| anyhow::anyhow!("{}: cannot remove: {e}", p.display()))?;
+    }
+    eprintln!(
+        "keelsim: --force: removed {} files of an earlier run from {}",
+        old.len(),
+        out.display()
+    );
+    Ok(())
+}
+
 fn read_text(f: &std::path::Path) -> anyhow::Result<String> {
     std::fs::read_to_string(f).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", f.display()))
 }
 
 fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
     match cmd {
-        Command::Generate { file, out, quiet } => {
+        Command::Generate {
+            file,
+            out,
+            force,
+            quiet,
+        } => {
             let text = read_text(&file)?;
+            prepare_out(&out, force)?;
             let rec = experiment::start(
                 &text,
                 &file.display().to_string(),
@@ -347,9 +426,11 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             friction,
             engine,
             out,
+            force,
             quiet,
         } => {
             let text = read_text(&file)?;
+            prepare_out(&out, force)?;
             let plan = match engine {
                 Engine::Native => Plan::Punch { rubble, friction },
                 Engine::Rapier => Plan::Crosscheck { rubble, friction },
@@ -446,6 +527,7 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
         Command::Run {
             file,
             out,
+            force,
             steps,
             duration,
             quiet,
@@ -458,6 +540,7 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
                 ),
             };
             let mut scenario = Scenario::parse(&text, &name)?;
+            prepare_out(&out, force)?;
             if scenario.rubble.is_some() {
                 if steps.is_some() || duration.is_some() {
                     anyhow::bail!("{name}: --steps and --duration apply to plain runs; a [rubble] run ends when the rubble has settled and the punch has reached punch.delta_max_m");

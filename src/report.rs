@@ -289,7 +289,11 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     }];
     if let Some(p) = plat {
         series.push(Series {
-            name: format!("F_MAX = {:.1} kN", p.f_max / 1000.0),
+            name: if p.reached {
+                format!("F_MAX = {:.1} kN", p.f_max / 1000.0)
+            } else {
+                format!("F_MAX = {:.1} kN (plateau not reached)", p.f_max / 1000.0)
+            },
             points: vec![(p.start * 1000.0, p.f_max / 1000.0), (p.end * 1000.0, p.f_max / 1000.0)],
             dashed: true,
             markers: false,

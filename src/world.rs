@@ -87,10 +87,16 @@ pub struct BlockInit {
     pub angular_velocity: Vector3<f64>,
 }
 
+/// `x` > 0 rounded down to three significant digits (a time step that stays below `x`).
+fn round_down(x: f64) -> f64 {
+    let scale = 10f64.powi(2 - x.log10().floor() as i32);
+    (x * scale).floor() / scale
+}
+
 /// Why a world could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
-    #[error("numerics.dt_s = {dt:e} s exceeds the critical time step estimate {} s (s = {penalty:e} N/m², c = {damping:e} N s/m³, set by block shape {}); use dt_s ≤ {:.3e} or set numerics.allow_dt_above_estimate = true to run anyway", .estimate.dt, .estimate.shape, .estimate.dt)]
+    #[error("numerics.dt_s = {dt:e} s exceeds the critical time step estimate {:.4e} s (s = {penalty:e} N/m², c = {damping:e} N s/m³, set by block shape {}); use dt_s ≤ {:e} or set numerics.allow_dt_above_estimate = true to run anyway", .estimate.dt, .estimate.shape, round_down(.estimate.dt))]
     TimeStepTooLarge {
         dt: f64,
         penalty: f64,
@@ -759,4 +765,17 @@ fn align_caches(caches: &mut Vec<PairCache>, cached_pairs: &mut Vec<(u32, u32)>,
     drop(old);
     cached_pairs.clear();
     cached_pairs.extend_from_slice(pairs);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_down;
+
+    #[test]
+    fn the_suggested_time_step_stays_below_the_estimate() {
+        assert_eq!(round_down(4.4161984870956636e-4), 4.41e-4);
+        for x in [4.4199e-4, 9.999e-5, 2.0e-4, 1.23456] {
+            assert!(round_down(x) <= x && round_down(x) > 0.99 * x, "{x}");
+        }
+    }
 }

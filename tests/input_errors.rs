@@ -373,3 +373,40 @@ fn off_a_terminal_progress_comes_as_lines_at_a_steady_interval() {
     assert!(lines[0].contains("ended at 30/30 mm"), "{lines:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A run into a folder holding keelsim's files of an earlier run is refused (their records
+/// would mix), naming --force; with --force those files go and the user's stay.
+#[test]
+fn a_run_into_the_folder_of_an_earlier_run_needs_force() {
+    let dir = std::env::temp_dir().join(format!("keelsim_force_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |force: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_keelsim"));
+        c.args([
+            "run",
+            "scenarios/raft_demo.toml",
+            "--steps",
+            "2",
+            "--quiet",
+            "--out",
+            &dir.display().to_string(),
+        ]);
+        if force {
+            c.arg("--force");
+        }
+        c.current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+    };
+    assert!(run(false).status.success());
+    std::fs::write(dir.join("notes.md"), "mine").unwrap();
+    std::fs::write(dir.join("blocks_000099.vtk"), "stale").unwrap();
+    let refused = run(false);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && err.contains("--force") && err.contains("earlier run"),
+        "{err}"
+    );
+    assert!(run(true).status.success());
+    assert!(!dir.join("blocks_000099.vtk").exists(), "a stale snapshot was kept");
+    assert_eq!(std::fs::read_to_string(dir.join("notes.md")).unwrap(), "mine");
+    let _ = std::fs::remove_dir_all(&dir);
+}

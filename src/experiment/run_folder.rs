@@ -142,6 +142,64 @@ impl RunFolder {
     }
 }
 
+/// Whether `name` (a file or folder name) is one keelsim writes into a run folder (or a plain
+/// run's output folder): what `--force` removes before a new run there.
+pub fn is_keelsim_file(name: &str) -> bool {
+    const NAMES: &[&str] = &[
+        "scenario.toml",
+        "plan.json",
+        "experiment.json",
+        "checkpoint.json",
+        "checkpoint.json.gz",
+        "rubble.json",
+        "rubble.json.gz",
+        "rubble.vtk",
+        "generation.csv",
+        "force.csv",
+        "summary.json",
+        "blocks.csv",
+        "boundaries.csv",
+        "blocks.vtk.series",
+        "punch.vtk.series",
+        "force.svg",
+        "keel_bottom.svg",
+        "failure_angle.csv",
+        "failure_angle.svg",
+        "side_view.svg",
+        "settle",
+    ];
+    let patterns: &[(&str, &str)] = &[
+        ("blocks_", ".vtk"),
+        ("punch_", "mm.vtk"),
+        ("poses_delta_", "mm.json"),
+        ("field_", "mm.csv"),
+        ("field_", "mm.svg"),
+        ("keel_bottom_", "mm.csv"),
+    ];
+    NAMES.contains(&name)
+        || name.ends_with(".partial")
+        || patterns.iter().any(|(p, s)| name.starts_with(p) && name.ends_with(s))
+}
+
+/// The files of an earlier run in folder `dir` ([`is_keelsim_file`]), sorted; none if the
+/// folder does not exist.
+pub fn keelsim_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(format!("{}: {e}", dir.display())),
+    };
+    let mut out = Vec::new();
+    for e in entries {
+        let e = e.map_err(|e| format!("{}: {e}", dir.display()))?;
+        if e.file_name().to_str().is_some_and(is_keelsim_file) {
+            out.push(e.path());
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,5 +218,22 @@ mod tests {
         assert_eq!(run.settle().dir(), dir.join("settle"));
         assert!(!run.finished());
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn keelsim_knows_its_own_files_and_no_others() {
+        for ours in [
+            "force.csv",
+            "blocks_000012.vtk",
+            "punch_250mm.vtk",
+            "field_100mm.svg",
+            "settle",
+            "rubble.json.gz",
+        ] {
+            assert!(is_keelsim_file(ours), "{ours}");
+        }
+        for theirs in ["notes.md", "force.xlsx", "blocks.vtk.bak", "my_field_100mm.svg"] {
+            assert!(!is_keelsim_file(theirs), "{theirs}");
+        }
     }
 }
