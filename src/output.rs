@@ -13,6 +13,8 @@ pub struct Recorder {
     blocks: csv::Writer<BufWriter<File>>,
     boundaries: csv::Writer<BufWriter<File>>,
     vtk_series: Vec<(String, f64)>,
+    /// Centroids at the first snapshot: the reference of the displacements.
+    reference: Option<Vec<[f64; 3]>>,
 }
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> io::Error {
@@ -52,6 +54,7 @@ impl Recorder {
             blocks,
             boundaries,
             vtk_series: Vec::new(),
+            reference: None,
         })
     }
 
@@ -116,12 +119,14 @@ impl Recorder {
     }
 
     /// Writes the tetrahedral meshes of all blocks as a legacy VTK unstructured grid
-    /// `blocks_NNNNNN.vtk` (cell data: block id) and refreshes `blocks.vtk.series`, which
+    /// `blocks_NNNNNN.vtk` (cell data of [`write_vtk_mesh`], displacements from the first
+    /// snapshot) and refreshes `blocks.vtk.series`, which
     /// ParaView opens as a time series.
     pub fn write_vtk(&mut self, w: &World) -> io::Result<PathBuf> {
         let name = format!("blocks_{:06}.vtk", self.vtk_series.len());
         let path = self.dir.join(&name);
-        write_vtk_mesh(&path, w)?;
+        let reference = self.reference.get_or_insert_with(|| centroids(w));
+        write_vtk_mesh(&path, w, Some(reference), None)?;
         self.vtk_series.push((name, w.time));
         let files: Vec<String> = self
             .vtk_series
@@ -138,8 +143,14 @@ impl Recorder {
     }
 }
 
-/// One VTK legacy file with every element of every block.
-pub fn write_vtk_mesh(path: &Path, w: &World) -> io::Result<()> {
+/// One VTK legacy file with every element of every block (cell type 10, tetrahedron). Cell
+/// data, per block on each of its elements: `block` (its index), `y0_m` (the height of its
+/// centroid in the reference state: blocks coloured by it show how the rubble moved, as the
+/// reference study's snapshots do), `displacement_m` (of its centroid from the reference
+/// state), `velocity_m_s` (of its centroid) and `contact_force_n` (the magnitude of its total
+/// contact force). `reference` holds the reference centroids (None: the current state, so the
+/// displacement is zero); field data gives the simulated time and, in a punch, δ.
+pub fn write_vtk_mesh(path: &Path, w: &World, reference: Option<&[[f64; 3]]>, delta_m: Option<f64>) -> io::Result<()> {
     let f = File::create(path).map_err(|e| io_err(path, e))?;
     let mut o = BufWriter::new(f);
     let n_blocks = w.bodies.len();
@@ -150,6 +161,11 @@ pub fn write_vtk_mesh(path: &Path, w: &World) -> io::Result<()> {
         "# vtk DataFile Version 3.0\nkeelsim blocks t = {} s\nASCII\nDATASET UNSTRUCTURED_GRID",
         w.time
     )?;
+    let fields = 1 + usize::from(delta_m.is_some());
+    writeln!(o, "FIELD FieldData {fields}\ntime_s 1 1 double\n{}", w.time)?;
+    if let Some(d) = delta_m {
+        writeln!(o, "delta_m 1 1 double\n{d}")?;
+    }
     writeln!(o, "POINTS {n_points} double")?;
     for j in 0..n_blocks {
         for p in w.block_vertices(j) {
@@ -176,11 +192,42 @@ pub fn write_vtk_mesh(path: &Path, w: &World) -> io::Result<()> {
     for _ in 0..n_cells {
         writeln!(o, "10")?;
     }
-    writeln!(o, "CELL_DATA {n_cells}\nSCALARS block int 1\nLOOKUP_TABLE default")?;
-    for j in 0..n_blocks {
-        for _ in 0..w.shapes[w.bodies.shape[j] as usize].tets.len() {
-            writeln!(o, "{j}")?;
+    let tets = |j: usize| w.shapes[w.bodies.shape[j] as usize].tets.len();
+    let reference_of = |j: usize| {
+        let c = &w.bodies.position[j];
+        reference.and_then(|r| r.get(j)).copied().unwrap_or([c.x, c.y, c.z])
+    };
+    // Each block's values, repeated on each of its cells.
+    let per_cell = |o: &mut BufWriter<File>, header: &str, value: &dyn Fn(usize) -> String| -> io::Result<()> {
+        writeln!(o, "{header}")?;
+        for j in 0..n_blocks {
+            let v = value(j);
+            for _ in 0..tets(j) {
+                writeln!(o, "{v}")?;
+            }
         }
-    }
+        Ok(())
+    };
+    writeln!(o, "CELL_DATA {n_cells}")?;
+    per_cell(&mut o, "SCALARS block int 1\nLOOKUP_TABLE default", &|j| j.to_string())?;
+    per_cell(&mut o, "SCALARS y0_m double 1\nLOOKUP_TABLE default", &|j| {
+        reference_of(j)[1].to_string()
+    })?;
+    per_cell(&mut o, "VECTORS displacement_m double", &|j| {
+        let (c, r) = (&w.bodies.position[j], reference_of(j));
+        format!("{} {} {}", c.x - r[0], c.y - r[1], c.z - r[2])
+    })?;
+    per_cell(&mut o, "VECTORS velocity_m_s double", &|j| {
+        let v = &w.bodies.velocity[j];
+        format!("{} {} {}", v.x, v.y, v.z)
+    })?;
+    per_cell(&mut o, "SCALARS contact_force_n double 1\nLOOKUP_TABLE default", &|j| {
+        w.bodies.contact_force[j].norm().to_string()
+    })?;
     o.flush()
+}
+
+/// Block centroids as the reference state of [`write_vtk_mesh`].
+pub fn centroids(w: &World) -> Vec<[f64; 3]> {
+    w.bodies.position.iter().map(|c| [c.x, c.y, c.z]).collect()
 }

@@ -192,3 +192,85 @@ fn a_far_field_radius_inside_the_indenter_is_refused() {
     );
     assert_eq!(settings(3.0).unwrap().unwrap().active_radius, Some(3.0));
 }
+
+/// The sections of a legacy VTK file keelsim wrote: name → its lines of values.
+fn vtk_sections(text: &str) -> std::collections::HashMap<String, Vec<String>> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = std::collections::HashMap::new();
+    let cells: usize = lines
+        .iter()
+        .find_map(|l| l.strip_prefix("CELL_DATA "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    for (i, l) in lines.iter().enumerate() {
+        let words: Vec<&str> = l.split_whitespace().collect();
+        match words.as_slice() {
+            ["SCALARS", name, ..] => {
+                out.insert(
+                    name.to_string(),
+                    lines[i + 2..i + 2 + cells].iter().map(|s| s.to_string()).collect(),
+                );
+            }
+            ["VECTORS", name, ..] => {
+                out.insert(
+                    name.to_string(),
+                    lines[i + 1..i + 1 + cells].iter().map(|s| s.to_string()).collect(),
+                );
+            }
+            ["time_s", "1", "1", "double"] => {
+                out.insert("time_s".into(), vec![lines[i + 1].to_string()]);
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// The VTK snapshots of a plain run read back for ParaView: one tetrahedron cell per element,
+/// and per block its id, the height of its centroid at the first snapshot, its displacement
+/// from there, its velocity and the magnitude of its contact force — each equal to what
+/// blocks.csv records for the same step (the same numbers, written the same way).
+#[test]
+fn vtk_snapshots_carry_each_blocks_motion_and_force() {
+    let dir = std::env::temp_dir().join(format!("keelsim_vtk_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/raft_demo.toml")).unwrap();
+    let mut sc = keelsim::scenario::Scenario::parse(&text, "raft_demo").unwrap();
+    sc.run.steps = Some(200);
+    sc.run.duration_s = None;
+    let (mut w, settings) = sc.build("raft_demo").unwrap();
+    keelsim::run::run(&mut w, &settings, &dir, None).unwrap();
+    let tets: usize = w.bodies.shape.iter().map(|&s| w.shapes[s as usize].tets.len()).sum();
+    let csv = std::fs::read_to_string(dir.join("blocks.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let n = w.bodies.len();
+    let (first, last) = (&rows[..n], &rows[rows.len() - n..]);
+    let s = vtk_sections(&std::fs::read_to_string(dir.join("blocks_000001.vtk")).unwrap());
+    assert_eq!(s["time_s"][0].parse::<f64>().unwrap(), last[0][0]);
+    for name in ["block", "y0_m", "displacement_m", "velocity_m_s", "contact_force_n"] {
+        assert_eq!(s[name].len(), tets, "{name}");
+    }
+    // Cell k belongs to block j: the first cell of each block (6 elements to a box here).
+    let per_block = tets / n;
+    // The check has something to compare: blocks have moved and touch.
+    assert!((0..n).any(|j| last[j][4] != first[j][4]) && (0..n).any(|j| last[j][17] != 0.0));
+    for j in 0..n {
+        let k = j * per_block;
+        let v = |name: &str| -> Vec<f64> { s[name][k].split(' ').map(|x| x.parse().unwrap()).collect() };
+        assert_eq!(s["block"][k], j.to_string());
+        assert_eq!(v("y0_m"), [first[j][4]]);
+        let d = v("displacement_m");
+        for a in 0..3 {
+            assert_eq!(d[a], last[j][3 + a] - first[j][3 + a], "block {j} displacement {a}");
+        }
+        assert_eq!(v("velocity_m_s"), last[j][10..13]);
+        let f = (last[j][16].powi(2) + last[j][17].powi(2) + last[j][18].powi(2)).sqrt();
+        assert!((v("contact_force_n")[0] - f).abs() <= 1e-12 * f.max(1.0), "block {j}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -189,7 +189,7 @@ pub fn generate(
     SavedState::capture(w, "rubble", value)
         .save(&RunFolder::new(dir).rubble())
         .map_err(PhaseError::Io)?;
-    write_vtk_mesh(&dir.join("rubble.vtk"), w).map_err(io)?;
+    write_vtk_mesh(&dir.join("rubble.vtk"), w, None, None).map_err(io)?;
     checkpoint::remove(&RunFolder::new(dir).checkpoint());
     Ok(outcome)
 }

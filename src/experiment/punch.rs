@@ -7,7 +7,7 @@ use super::phase::{bar, checkpoint_or_stop, io, open_csv, Control, PhaseError, P
 use super::run_folder::RunFolder;
 use crate::checkpoint;
 use crate::dynamics::Numerics;
-use crate::output::write_vtk_mesh;
+use crate::output::{centroids, write_vtk_mesh};
 use crate::scene::BoundaryKind;
 use crate::settings::PunchSettings;
 use crate::world::{Instability, World};
@@ -43,7 +43,11 @@ pub struct PunchAccumulator {
     /// the same on any machine; 0 for the rapier model).
     #[serde(default)]
     pub element_pair_tests: u64,
+    /// The VTK snapshots written so far and their simulated times.
     pub snapshots: Vec<(String, f64)>,
+    /// Block centroids when the punch started: the reference of the snapshots' displacements.
+    #[serde(default)]
+    pub reference_centroids: Vec<[f64; 3]>,
 }
 
 /// Block poses at some δ during the punch (for displacement fields).
@@ -195,8 +199,16 @@ pub fn punch<E: PunchEngine>(
     let mut last_ckpt = Instant::now();
     let step0 = e.scene().step_count;
     if resume.is_none() {
-        write_vtk_mesh(&dir.join("punch_000mm.vtk"), e.scene()).map_err(io)?;
-        acc.snapshots.push(("punch_000mm.vtk".into(), 0.0));
+        let w = e.scene();
+        acc.reference_centroids = centroids(w);
+        write_vtk_mesh(
+            &dir.join("punch_000mm.vtk"),
+            w,
+            Some(&acc.reference_centroids),
+            Some(0.0),
+        )
+        .map_err(io)?;
+        acc.snapshots.push(("punch_000mm.vtk".into(), w.time));
         acc.next_snapshot = 1;
     }
     while acc.next_record < n_records {
@@ -243,8 +255,9 @@ pub fn punch<E: PunchEngine>(
                 "punch_{:03}mm.vtk",
                 (acc.next_snapshot as f64 * p.snapshot_interval * 1000.0).round() as u64
             );
-            write_vtk_mesh(&dir.join(&name), w).map_err(io)?;
-            acc.snapshots.push((name, delta));
+            let reference = Some(&acc.reference_centroids[..]).filter(|r| !r.is_empty());
+            write_vtk_mesh(&dir.join(&name), w, reference, Some(delta)).map_err(io)?;
+            acc.snapshots.push((name, w.time));
             acc.next_snapshot += 1;
         }
         while acc.next_field < p.field_deltas.len() && delta >= p.field_deltas[acc.next_field] - 1e-12 {
