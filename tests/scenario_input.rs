@@ -274,3 +274,71 @@ fn vtk_snapshots_carry_each_blocks_motion_and_force() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The field names a struct's `Deserialize` asks for: a deserializer that records the list
+/// `deserialize_struct` is given, then stops.
+fn fields_of<T: serde::de::DeserializeOwned>() -> Vec<&'static str> {
+    use serde::de::{self, Visitor};
+    struct Names(Vec<&'static str>);
+    impl<'de> de::Deserializer<'de> for &mut Names {
+        type Error = de::value::Error;
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+            Err(de::Error::custom("not a struct"))
+        }
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Self::Error> {
+            self.0 = fields.to_vec();
+            Err(de::Error::custom("fields recorded"))
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 u8 u16 u32 u64 f32 f64 char str string bytes byte_buf option unit
+            unit_struct newtype_struct seq tuple tuple_struct map enum identifier ignored_any
+        }
+    }
+    let mut names = Names(Vec::new());
+    let _ = T::deserialize(&mut names);
+    names.0
+}
+
+/// docs/scenario.md documents every key a scenario may hold, and no other: its tables list
+/// exactly the fields of the scenario's schema.
+#[test]
+fn the_scenario_reference_lists_exactly_the_schemas_keys() {
+    use keelsim::scenario::*;
+    let tables: Vec<(&str, Vec<&str>)> = vec![
+        ("run", fields_of::<RunSpec>()),
+        ("physics", fields_of::<PhysicsSpec>()),
+        ("numerics", fields_of::<NumericsSpec>()),
+        ("pool", fields_of::<PoolSpec>()),
+        ("walls", fields_of::<WallSpec>()),
+        ("sheet", fields_of::<SheetSpec>()),
+        ("indenter", fields_of::<IndenterSpec>()),
+        ("blocks", fields_of::<BlockSpec>()),
+        ("block_lattice", fields_of::<LatticeSpec>()),
+        ("rubble", fields_of::<RubbleSection>()),
+        ("punch", fields_of::<PunchSection>()),
+        ("rapier", fields_of::<RapierSection>()),
+    ];
+    // Every table of the schema is mapped above (a new one must be added, and documented).
+    let mut top = fields_of::<Scenario>();
+    top.retain(|t| *t != "name");
+    let mapped: Vec<&str> = tables.iter().map(|t| t.0).collect();
+    assert_eq!(top, mapped);
+    let mut schema: Vec<String> = tables
+        .iter()
+        .flat_map(|(t, fields)| fields.iter().map(move |f| format!("{t}.{f}")))
+        .collect();
+    schema.push("name".into());
+    schema.sort();
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/scenario.md")).unwrap();
+    let mut documented: Vec<String> = doc
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `")?.split('`').next().map(str::to_string))
+        .collect();
+    documented.sort();
+    assert_eq!(documented, schema);
+}
