@@ -120,25 +120,27 @@ impl Recorder {
 
     /// Writes the tetrahedral meshes of all blocks as a legacy VTK unstructured grid
     /// `blocks_NNNNNN.vtk` (cell data of [`write_vtk_mesh`], displacements from the first
-    /// snapshot) and refreshes `blocks.vtk.series`, which
-    /// ParaView opens as a time series.
+    /// snapshot) and the boundaries as `boundaries_NNNNNN.vtk` ([`write_vtk_boundaries`]),
+    /// and refreshes `blocks.vtk.series` and `boundaries.vtk.series`, which ParaView opens
+    /// as time series.
     pub fn write_vtk(&mut self, w: &World) -> io::Result<PathBuf> {
-        let name = format!("blocks_{:06}.vtk", self.vtk_series.len());
+        let n = self.vtk_series.len();
+        let name = format!("blocks_{n:06}.vtk");
         let path = self.dir.join(&name);
         let reference = self.reference.get_or_insert_with(|| centroids(w));
         write_vtk_mesh(&path, w, Some(reference), None)?;
+        write_vtk_boundaries(&self.dir.join(format!("boundaries_{n:06}.vtk")), w)?;
         self.vtk_series.push((name, w.time));
-        let files: Vec<String> = self
-            .vtk_series
-            .iter()
-            .map(|(n, t)| format!("    {{ \"name\": \"{n}\", \"time\": {t} }}"))
+        let boundaries: Vec<(String, f64)> = (0..=n)
+            .map(|i| (format!("boundaries_{i:06}.vtk"), self.vtk_series[i].1))
             .collect();
-        let series = format!(
-            "{{\n  \"file-series-version\": \"1.0\",\n  \"files\": [\n{}\n  ]\n}}\n",
-            files.join(",\n")
-        );
-        let sp = self.dir.join("blocks.vtk.series");
-        std::fs::write(&sp, series).map_err(|e| io_err(&sp, e))?;
+        for (file, series) in [
+            ("blocks.vtk.series", &self.vtk_series),
+            ("boundaries.vtk.series", &boundaries),
+        ] {
+            let sp = self.dir.join(file);
+            std::fs::write(&sp, vtk_series_text(series)).map_err(|e| io_err(&sp, e))?;
+        }
         Ok(path)
     }
 }
@@ -230,4 +232,160 @@ pub fn write_vtk_mesh(path: &Path, w: &World, reference: Option<&[[f64; 3]]>, de
 /// Block centroids as the reference state of [`write_vtk_mesh`].
 pub fn centroids(w: &World) -> Vec<[f64; 3]> {
     w.bodies.position.iter().map(|c| [c.x, c.y, c.z]).collect()
+}
+
+/// The corners of the convex polygon bounded by vertical `planes` (outward normals, in the
+/// order they go round), in the horizontal (x, z) plane: each corner where one plane meets the
+/// next.
+fn prism_corners(planes: &[crate::scene::boundary::Plane]) -> Vec<[f64; 2]> {
+    (0..planes.len())
+        .filter_map(|i| {
+            let (a, b) = (&planes[i], &planes[(i + 1) % planes.len()]);
+            let det = a.normal.x * b.normal.z - a.normal.z * b.normal.x;
+            (det.abs() > 1e-12).then(|| {
+                [
+                    (a.offset * b.normal.z - b.offset * a.normal.z) / det,
+                    (a.normal.x * b.offset - b.normal.x * a.offset) / det,
+                ]
+            })
+        })
+        .collect()
+}
+
+/// The boundaries of the scene as surfaces for ParaView (a legacy VTK unstructured grid of
+/// polygons, which mesh readers take as well as ParaView): each wall as a
+/// square patch around the blocks, the sheet's bottom as a ring from its hole out to the
+/// pool, and the indenter as its side and bottom faces at its current position, reaching 1 m
+/// above the highest block. Cell data: `boundary` (its index in the scene) and `force_n`
+/// (the magnitude of the blocks' force on it); field data: the simulated time.
+pub fn write_vtk_boundaries(path: &Path, w: &World) -> io::Result<()> {
+    use crate::scene::BoundaryKind;
+    use nalgebra::Vector3;
+    // The blocks' extent sizes the walls and the sheet's ring.
+    let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+    for j in 0..w.bodies.len() {
+        for p in w.block_vertices(j) {
+            lo = lo.inf(&p.coords);
+            hi = hi.sup(&p.coords);
+        }
+    }
+    if w.bodies.is_empty() {
+        (lo, hi) = (Vector3::repeat(-1.0), Vector3::repeat(1.0));
+    }
+    let (lo, hi) = (lo.add_scalar(-1.0), hi.add_scalar(1.0));
+    let centre = (lo + hi) / 2.0;
+    let half = (hi - lo).amax() / 2.0;
+    let mut points: Vec<Vector3<f64>> = Vec::new();
+    let mut polygons: Vec<(usize, Vec<usize>)> = Vec::new();
+    let mut add = |k: usize, corners: &[Vector3<f64>], points: &mut Vec<Vector3<f64>>| {
+        let first = points.len();
+        points.extend_from_slice(corners);
+        polygons.push((k, (first..first + corners.len()).collect()));
+    };
+    for (k, b) in w.boundaries.iter().enumerate() {
+        match &b.kind {
+            BoundaryKind::HalfSpace { plane } => {
+                let n = plane.normal;
+                let c = centre - n * (n.dot(&centre) - plane.offset);
+                let t1 = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+                let t1 = (t1 - n * n.dot(&t1)).normalize() * half;
+                let t2 = n.cross(&t1);
+                add(k, &[c - t1 - t2, c + t1 - t2, c + t1 + t2, c - t1 + t2], &mut points);
+            }
+            BoundaryKind::Sheet { bottom_y, hole, .. } => {
+                let at = |x: f64, z: f64| Vector3::new(x, *bottom_y, z);
+                let ring = prism_corners(hole);
+                if ring.len() < 3 {
+                    add(
+                        k,
+                        &[at(-half, -half), at(half, -half), at(half, half), at(-half, half)],
+                        &mut points,
+                    );
+                    continue;
+                }
+                // Quads from each edge of the hole out to the square around the scene.
+                let out = |p: [f64; 2]| {
+                    let s = half / p[0].abs().max(p[1].abs()).max(1e-12);
+                    at(p[0] * s, p[1] * s)
+                };
+                for i in 0..ring.len() {
+                    let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
+                    add(k, &[at(a[0], a[1]), at(b[0], b[1]), out(b), out(a)], &mut points);
+                }
+            }
+            BoundaryKind::Indenter {
+                sides,
+                motion,
+                bottom_y0,
+                ..
+            } => {
+                let bottom = bottom_y0 - motion.displacement_and_speed(w.time).0;
+                let top = hi.y.max(bottom + 1.0);
+                let ring = prism_corners(sides);
+                for i in 0..ring.len() {
+                    let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
+                    add(
+                        k,
+                        &[
+                            Vector3::new(a[0], bottom, a[1]),
+                            Vector3::new(b[0], bottom, b[1]),
+                            Vector3::new(b[0], top, b[1]),
+                            Vector3::new(a[0], top, a[1]),
+                        ],
+                        &mut points,
+                    );
+                }
+                let disc: Vec<Vector3<f64>> = ring.iter().map(|p| Vector3::new(p[0], bottom, p[1])).collect();
+                add(k, &disc, &mut points);
+            }
+        }
+    }
+    let f = File::create(path).map_err(|e| io_err(path, e))?;
+    let mut o = BufWriter::new(f);
+    writeln!(
+        o,
+        "# vtk DataFile Version 3.0\nkeelsim boundaries t = {} s\nASCII\nDATASET UNSTRUCTURED_GRID",
+        w.time
+    )?;
+    writeln!(o, "FIELD FieldData 1\ntime_s 1 1 double\n{}", w.time)?;
+    writeln!(o, "POINTS {} double", points.len())?;
+    for p in &points {
+        writeln!(o, "{} {} {}", p.x, p.y, p.z)?;
+    }
+    let size: usize = polygons.iter().map(|(_, v)| v.len() + 1).sum();
+    writeln!(o, "CELLS {} {size}", polygons.len())?;
+    for (_, v) in &polygons {
+        let ids: Vec<String> = v.iter().map(|i| i.to_string()).collect();
+        writeln!(o, "{} {}", v.len(), ids.join(" "))?;
+    }
+    // Cell type 7: a polygon.
+    writeln!(o, "CELL_TYPES {}", polygons.len())?;
+    for _ in &polygons {
+        writeln!(o, "7")?;
+    }
+    writeln!(
+        o,
+        "CELL_DATA {}\nSCALARS boundary int 1\nLOOKUP_TABLE default",
+        polygons.len()
+    )?;
+    for (k, _) in &polygons {
+        writeln!(o, "{k}")?;
+    }
+    writeln!(o, "SCALARS force_n double 1\nLOOKUP_TABLE default")?;
+    for (k, _) in &polygons {
+        writeln!(o, "{}", w.boundary_force[*k].norm())?;
+    }
+    o.flush()
+}
+
+/// A ParaView `.series` index of `files` (name, simulated time).
+pub fn vtk_series_text(files: &[(String, f64)]) -> String {
+    let files: Vec<String> = files
+        .iter()
+        .map(|(n, t)| format!("    {{ \"name\": \"{n}\", \"time\": {t} }}"))
+        .collect();
+    format!(
+        "{{\n  \"file-series-version\": \"1.0\",\n  \"files\": [\n{}\n  ]\n}}\n",
+        files.join(",\n")
+    )
 }

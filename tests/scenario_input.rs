@@ -272,6 +272,29 @@ fn vtk_snapshots_carry_each_blocks_motion_and_force() {
         let f = (last[j][16].powi(2) + last[j][17].powi(2) + last[j][18].powi(2)).sqrt();
         assert!((v("contact_force_n")[0] - f).abs() <= 1e-12 * f.max(1.0), "block {j}");
     }
+    // The boundaries' surfaces of the same step: polygons (VTK type 7) of every boundary,
+    // each carrying the magnitude of the force boundaries.csv records for it.
+    let text = std::fs::read_to_string(dir.join("boundaries_000001.vtk")).unwrap();
+    let b = vtk_sections(&text);
+    let ids: std::collections::BTreeSet<usize> = b["boundary"].iter().map(|x| x.parse().unwrap()).collect();
+    assert_eq!(ids, (0..w.boundaries.len()).collect());
+    let types = text.split("CELL_TYPES ").nth(1).unwrap();
+    assert!(types.lines().skip(1).take(b["boundary"].len()).all(|l| l == "7"));
+    let records = std::fs::read_to_string(dir.join("boundaries.csv")).unwrap();
+    let last: Vec<Vec<String>> = records
+        .lines()
+        .rev()
+        .take(w.boundaries.len())
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    for (cell, k) in b["boundary"].iter().enumerate() {
+        let k: usize = k.parse().unwrap();
+        let row = last.iter().find(|r| r[2] == w.boundaries[k].name).unwrap();
+        let f: Vec<f64> = row[3..6].iter().map(|x| x.parse().unwrap()).collect();
+        let norm = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+        let got: f64 = b["force_n"][cell].parse().unwrap();
+        assert!((got - norm).abs() <= 1e-12 * norm.max(1.0), "boundary {k}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

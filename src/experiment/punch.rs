@@ -7,7 +7,7 @@ use super::phase::{bar, checkpoint_or_stop, io, open_csv, Control, PhaseError, P
 use super::run_folder::RunFolder;
 use crate::checkpoint;
 use crate::dynamics::Numerics;
-use crate::output::{centroids, write_vtk_mesh};
+use crate::output::{centroids, vtk_series_text, write_vtk_boundaries, write_vtk_mesh};
 use crate::scene::BoundaryKind;
 use crate::settings::PunchSettings;
 use crate::world::{Instability, World};
@@ -48,6 +48,12 @@ pub struct PunchAccumulator {
     /// Block centroids when the punch started: the reference of the snapshots' displacements.
     #[serde(default)]
     pub reference_centroids: Vec<[f64; 3]>,
+}
+
+/// The boundaries' snapshot beside the blocks' snapshot `name` (`punch_100mm.vtk` →
+/// `punch_100mm_boundaries.vtk`).
+fn boundaries_of(name: &str) -> String {
+    format!("{}_boundaries.vtk", name.trim_end_matches(".vtk"))
 }
 
 /// Block poses at some δ during the punch (for displacement fields).
@@ -208,6 +214,7 @@ pub fn punch<E: PunchEngine>(
             Some(0.0),
         )
         .map_err(io)?;
+        write_vtk_boundaries(&dir.join(boundaries_of("punch_000mm.vtk")), w).map_err(io)?;
         acc.snapshots.push(("punch_000mm.vtk".into(), w.time));
         acc.next_snapshot = 1;
     }
@@ -257,6 +264,7 @@ pub fn punch<E: PunchEngine>(
             );
             let reference = Some(&acc.reference_centroids[..]).filter(|r| !r.is_empty());
             write_vtk_mesh(&dir.join(&name), w, reference, Some(delta)).map_err(io)?;
+            write_vtk_boundaries(&dir.join(boundaries_of(&name)), w).map_err(io)?;
             acc.snapshots.push((name, w.time));
             acc.next_snapshot += 1;
         }
@@ -293,19 +301,13 @@ pub fn punch<E: PunchEngine>(
     pb.finish();
     csv.flush().map_err(io)?;
     let w = e.scene();
-    let series: Vec<String> = acc
-        .snapshots
-        .iter()
-        .map(|(n, d)| format!("    {{ \"name\": \"{n}\", \"time\": {d} }}"))
-        .collect();
-    std::fs::write(
-        RunFolder::new(dir).vtk_series(),
-        format!(
-            "{{\n  \"file-series-version\": \"1.0\",\n  \"files\": [\n{}\n  ]\n}}\n",
-            series.join(",\n")
-        ),
-    )
-    .map_err(io)?;
+    let boundaries: Vec<(String, f64)> = acc.snapshots.iter().map(|(n, t)| (boundaries_of(n), *t)).collect();
+    for (path, files) in [
+        (RunFolder::new(dir).vtk_series(), &acc.snapshots),
+        (dir.join("punch_boundaries.vtk.series"), &boundaries),
+    ] {
+        std::fs::write(&path, vtk_series_text(files)).map_err(|e| io(format!("{}: {e}", path.display())))?;
+    }
     checkpoint::remove(&RunFolder::new(dir).checkpoint());
     Ok(PunchOutcome {
         start_time,

@@ -161,6 +161,8 @@ pub fn is_keelsim_file(name: &str) -> bool {
         "boundaries.csv",
         "blocks.vtk.series",
         "punch.vtk.series",
+        "boundaries.vtk.series",
+        "punch_boundaries.vtk.series",
         "force.svg",
         "keel_bottom.svg",
         "failure_angle.csv",
@@ -170,6 +172,8 @@ pub fn is_keelsim_file(name: &str) -> bool {
     ];
     let patterns: &[(&str, &str)] = &[
         ("blocks_", ".vtk"),
+        ("boundaries_", ".vtk"),
+        ("punch_", "mm_boundaries.vtk"),
         ("punch_", "mm.vtk"),
         ("poses_delta_", "mm.json"),
         ("field_", "mm.csv"),
