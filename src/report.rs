@@ -10,6 +10,7 @@ use crate::experiment::punch::PoseSample;
 use crate::experiment::run_folder::RunFolder;
 use crate::scenario::Scenario;
 use crate::svg::{self, Series};
+use crate::world::World;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -140,76 +141,44 @@ pub fn analyse_rubble(dir: &Path) -> Result<KeelGeometry, String> {
     Ok(keel)
 }
 
-/// Analyses the run folder `dir` and writes the report files into it.
-pub fn analyse(dir: &Path) -> Result<Summary, String> {
-    let run = RunFolder::new(dir);
-    let (text, name) = run.read_scenario()?;
-    let sc = Scenario::parse(&text, &name).map_err(err)?;
-    let mut record = run.read_record()?;
-    if run.recover_settle(&mut record)? {
-        run.write_record(&record)?;
-        eprintln!(
-            "keelsim: {}: experiment.json lacked the re-settle the punch started from; recovered from settle/rubble.json and saved",
-            dir.display()
-        );
-    }
-    let rubble_path = record.rubble.clone().ok_or("the run has no rubble")?;
-    let rubble = SavedState::load(&rubble_path)?.restore()?;
-    let ind = sc.indenter.as_ref().ok_or("the scenario has no [indenter]")?;
-    let pool = sc.pool.as_ref().ok_or("the scenario has no [pool]")?.side_m;
-    let sheet_y = sc.sheet.as_ref().and_then(|s| s.bottom_y_m).unwrap_or(0.0);
-    let d = ind.diameter_m;
-    let delta0 = sheet_y - ind.bottom_y_m;
-    let punch = sc
-        .punch_settings(&name)
-        .map_err(err)?
-        .ok_or("the scenario has no [punch]")?;
-    let phys = rubble.physics;
+/// The pool, sheet and indenter of a run as the analysis needs them (m).
+struct Scene {
+    pool: f64,
+    sheet_y: f64,
+    /// Indenter diameter.
+    d: f64,
+    delta0: f64,
+}
 
-    // Keel geometry of the rubble as punched.
-    let keel = keel_of(&rubble, &sc.keel_scene(&name)?);
-    let (eta, ice) = (keel.porosity, keel.ice_volume_m3);
+/// Keel-bottom profiles by δ (m).
+type Profiles = Vec<(f64, analysis::BottomProfile)>;
 
-    // The force record.
-    let (deltas, forces) = read_force(dir)?;
-    let rule = PlateauRule::default();
-    let plat = analysis::plateau(&deltas, &forces, &rule);
-    let tau = plat.map(|p| analysis::tau_delta0(p.f_max, d, keel.h_delta0_m));
-    let cones: Vec<(f64, f64)> = punch
-        .cone_angles_deg
-        .iter()
-        .map(|&a| {
-            (
-                a,
-                analysis::cone_buoyancy(
-                    a.to_radians(),
-                    keel.h_delta0_m,
-                    d,
-                    eta,
-                    phys.water_density,
-                    phys.ice_density,
-                    phys.gravity,
-                ),
-            )
-        })
-        .collect();
-
-    // Fields and profiles at the chosen δ.
-    let p0 = flat(&crate::experiment::punch::block_vertices(&rubble));
-    let bottom = analysis::keel_bottom_points(&p0, BOTTOM_CELL);
+/// At each field δ whose poses the punch saved: the displacement field v_r(r, y)
+/// (`field_XXXmm.csv` and `.svg`), the keel-bottom profile v_b(r) (`keel_bottom_XXXmm.csv`),
+/// the failure angle α_t and the compaction (`failure_angle.csv`), all against the rubble's
+/// vertices `p0` as punched. Returns the values at each δ and the profiles.
+fn fields_at_deltas(
+    run: &RunFolder,
+    p0: &[[f64; 3]],
+    field_deltas: &[f64],
+    scene: &Scene,
+    h_delta0: f64,
+) -> Result<(Vec<AtDelta>, Profiles), String> {
+    let Scene { pool, sheet_y, d, .. } = *scene;
+    let bottom = analysis::keel_bottom_points(p0, BOTTOM_CELL);
     let r_max = pool / 2.0 * std::f64::consts::SQRT_2;
     let y_bottom = p0.iter().map(|p| p[1]).fold(0.0, f64::min);
     let mut at_delta = Vec::new();
     let mut profiles = Vec::new();
     let mut fa_csv = String::from("delta_m,failure_angle_deg,r_t_m,y_t_m,compaction\n");
-    for &fd in &punch.field_deltas {
+    for &fd in field_deltas {
         let tag = format!("{:03}mm", (fd * 1000.0).round() as u64);
         let Ok(t) = std::fs::read_to_string(run.poses(fd)) else {
             continue;
         };
         let sample: PoseSample = serde_json::from_str(&t).map_err(err)?;
         let p = flat(&sample.vertices);
-        let field = analysis::displacement_field(&p0, &p, FIELD_DR, FIELD_DY, r_max.min(pool / 2.0), sheet_y, y_bottom);
+        let field = analysis::displacement_field(p0, &p, FIELD_DR, FIELD_DY, r_max.min(pool / 2.0), sheet_y, y_bottom);
         let mut csv = String::from("r_m,y_m,v_r_m,points\n");
         for iy in 0..field.ny {
             for ir in 0..field.nr {
@@ -225,7 +194,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
                 }
             }
         }
-        std::fs::write(dir.join(format!("field_{tag}.csv")), csv).map_err(err)?;
+        std::fs::write(run.dir().join(format!("field_{tag}.csv")), csv).map_err(err)?;
         let vmax = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(fd, f64::max);
         let vmin = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
         let map = svg::cell_map(
@@ -242,8 +211,8 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             vmax,
             "v_r [m]",
         );
-        std::fs::write(dir.join(format!("field_{tag}.svg")), map).map_err(err)?;
-        let prof = analysis::bottom_profile(&p0, &p, &bottom, BOTTOM_DR, r_max);
+        std::fs::write(run.dir().join(format!("field_{tag}.svg")), map).map_err(err)?;
+        let prof = analysis::bottom_profile(p0, &p, &bottom, BOTTOM_DR, r_max);
         let mut csv = String::from("r_m,v_b_m,y_bottom_m,points\n");
         for k in 0..prof.r.len() {
             csv.push_str(&format!(
@@ -253,7 +222,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         }
         std::fs::write(run.keel_bottom_csv(fd), csv).map_err(err)?;
         let fa = analysis::failure_angle(&prof, d, FAILURE_THRESHOLD);
-        let comp = analysis::compaction(&p0, &p, &bottom, d, sample.delta, keel.h_delta0_m);
+        let comp = analysis::compaction(p0, &p, &bottom, d, sample.delta, h_delta0);
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
         fa_csv.push_str(&format!(
             "{},{},{},{},{}\n",
@@ -272,14 +241,36 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         });
         profiles.push((fd, prof));
     }
-    std::fs::write(dir.join("failure_angle.csv"), fa_csv).map_err(err)?;
+    std::fs::write(run.dir().join("failure_angle.csv"), fa_csv).map_err(err)?;
 
-    // Pictures.
+    Ok((at_delta, profiles))
+}
+
+/// The run's pictures: F(δ) with F_MAX (`force.svg`), the keel-bottom profiles
+/// (`keel_bottom.svg`), α_t(δ) (`failure_angle.svg`) and the rubble as punched, projected on
+/// x–y (`side_view.svg`).
+#[allow(clippy::too_many_arguments)]
+fn write_figures(
+    dir: &Path,
+    rubble: &World,
+    scene: &Scene,
+    (deltas, forces): (&[f64], &[f64]),
+    plat: Option<analysis::Plateau>,
+    (engine, friction): (&str, f64),
+    profiles: &[(f64, analysis::BottomProfile)],
+    at_delta: &[AtDelta],
+) -> Result<(), String> {
+    let Scene {
+        pool,
+        sheet_y,
+        d,
+        delta0,
+    } = *scene;
     let mut series = vec![Series {
         name: "F(δ)".into(),
         points: deltas
             .iter()
-            .zip(&forces)
+            .zip(forces)
             .map(|(a, b)| (a * 1000.0, b / 1000.0))
             .collect(),
         dashed: false,
@@ -301,11 +292,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             tags: Vec::new(),
         });
     }
-    let title = format!(
-        "Indenter force ({} engine), μ = {}",
-        record.engine.as_deref().unwrap_or("native"),
-        record.punch.as_ref().map_or(f64::NAN, |p| p.friction)
-    );
+    let title = format!("Indenter force ({engine} engine), μ = {friction}");
     std::fs::write(
         dir.join("force.svg"),
         svg::line_plot(&title, "δ [mm]", "F [kN]", &series, true),
@@ -382,6 +369,89 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         ),
     )
     .map_err(err)?;
+
+    Ok(())
+}
+
+/// Analyses the run folder `dir` and writes the report files into it, in stages: the record
+/// (repaired if it lacks a re-settle) and the rubble as punched; its keel (h, h_δ0, η); the
+/// force record (F_MAX by the plateau rule, τ_δ0, the cone buoyancies F_α); the fields and
+/// profiles at each field δ (`fields_at_deltas`); the pictures (`write_figures`); and
+/// `summary.json`, every scalar result with the inputs that produced it.
+pub fn analyse(dir: &Path) -> Result<Summary, String> {
+    let run = RunFolder::new(dir);
+    let (text, name) = run.read_scenario()?;
+    let sc = Scenario::parse(&text, &name).map_err(err)?;
+    let mut record = run.read_record()?;
+    if run.recover_settle(&mut record)? {
+        run.write_record(&record)?;
+        eprintln!(
+            "keelsim: {}: experiment.json lacked the re-settle the punch started from; recovered from settle/rubble.json and saved",
+            dir.display()
+        );
+    }
+    let rubble_path = record.rubble.clone().ok_or("the run has no rubble")?;
+    let rubble = SavedState::load(&rubble_path)?.restore()?;
+    let ind = sc.indenter.as_ref().ok_or("the scenario has no [indenter]")?;
+    let pool = sc.pool.as_ref().ok_or("the scenario has no [pool]")?.side_m;
+    let sheet_y = sc.sheet.as_ref().and_then(|s| s.bottom_y_m).unwrap_or(0.0);
+    let d = ind.diameter_m;
+    let delta0 = sheet_y - ind.bottom_y_m;
+    let punch = sc
+        .punch_settings(&name)
+        .map_err(err)?
+        .ok_or("the scenario has no [punch]")?;
+    let phys = rubble.physics;
+
+    // Keel geometry of the rubble as punched.
+    let keel = keel_of(&rubble, &sc.keel_scene(&name)?);
+    let (eta, ice) = (keel.porosity, keel.ice_volume_m3);
+
+    // The force record.
+    let (deltas, forces) = read_force(dir)?;
+    let rule = PlateauRule::default();
+    let plat = analysis::plateau(&deltas, &forces, &rule);
+    let tau = plat.map(|p| analysis::tau_delta0(p.f_max, d, keel.h_delta0_m));
+    let cones: Vec<(f64, f64)> = punch
+        .cone_angles_deg
+        .iter()
+        .map(|&a| {
+            (
+                a,
+                analysis::cone_buoyancy(
+                    a.to_radians(),
+                    keel.h_delta0_m,
+                    d,
+                    eta,
+                    phys.water_density,
+                    phys.ice_density,
+                    phys.gravity,
+                ),
+            )
+        })
+        .collect();
+
+    // Fields and profiles at the chosen δ, then the pictures.
+    let p0 = flat(&crate::experiment::punch::block_vertices(&rubble));
+    let scene = Scene {
+        pool,
+        sheet_y,
+        d,
+        delta0,
+    };
+    let (at_delta, profiles) = fields_at_deltas(&run, &p0, &punch.field_deltas, &scene, keel.h_delta0_m)?;
+    let engine = record.engine.as_deref().unwrap_or("native");
+    let friction = record.punch.as_ref().map_or(f64::NAN, |p| p.friction);
+    write_figures(
+        dir,
+        &rubble,
+        &scene,
+        (&deltas, &forces),
+        plat,
+        (engine, friction),
+        &profiles,
+        &at_delta,
+    )?;
 
     let punch_numerics = record
         .punch
