@@ -19,7 +19,7 @@ use crate::world::World;
 use crosscheck::RapierScene;
 use generation::{generate, GenerationOutcome};
 use phase::{adopt_boundaries, adopt_numerics, Control, PhaseError, PhaseProgress};
-use punch::{punch, PunchOutcome};
+use punch::{punch, PunchEngine, PunchOutcome};
 use run_folder::RunFolder;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -208,9 +208,9 @@ pub fn settle_friction(settings: &crate::settings::PunchSettings, mu_saved: f64)
 /// Re-settles the rubble `w` at the μ `settle_friction` names, if any: the rubble forms again
 /// at that μ, with the scenario's `[rubble]` generation settings (water drag, settle speed,
 /// durations, generation-only numerics), indenter held, in `<run>/settle/` (its own
-/// `generation.csv`, checkpoints and `rubble.json`), and the punch starts from that rubble
-/// (at the punch μ, which the punch sets). Returns the rubble to punch and whether it
-/// re-settled. Resumes a settle that was interrupted.
+/// `generation.csv`, checkpoints and `rubble.json`), and the punch starts from that rubble.
+/// The world returned keeps the μ it re-settled at: the punch sets its own. Returns the
+/// rubble to punch and whether it re-settled. Resumes a settle that was interrupted.
 #[allow(clippy::too_many_arguments)]
 fn settle_at_punch_friction(
     scenario: &Scenario,
@@ -226,7 +226,6 @@ fn settle_at_punch_friction(
     let Some(mu) = settle_friction(settings, mu_saved) else {
         return Ok((w, false));
     };
-    // Punched at the punch μ; without one, at the μ the rubble was saved with.
     let punch_mu = settings.friction.unwrap_or(mu_saved);
     let settle_dir = RunFolder::new(dir).settle().dir().to_path_buf();
     let done = RunFolder::new(dir).settle().rubble();
@@ -238,9 +237,7 @@ fn settle_at_punch_friction(
             record.settle = Some(settle_outcome(&saved, &done).map_err(other)?);
             save_record(dir, record)?;
         }
-        let mut w = saved.restore().map_err(other)?;
-        w.numerics.friction = punch_mu;
-        return Ok((w, true));
+        return Ok((saved.restore().map_err(other)?, true));
     }
     let (why, fix) = if settings.settle_friction.is_some() {
         ("punch.settle_friction", "remove punch.settle_friction")
@@ -287,7 +284,6 @@ fn settle_at_punch_friction(
     );
     record.settle = Some(out);
     save_record(dir, record)?;
-    world.numerics.friction = punch_mu;
     Ok((world, true))
 }
 
@@ -363,6 +359,9 @@ fn continue_plan(
         .map_err(LoadError::from)?
         .ok_or_else(|| other(format!("{name}: the scenario has no [punch] section")))?;
     let mut settings = settings;
+    // The punch μ, resolved once: the command line's, else the scenario's `punch.friction`,
+    // else (below, once the rubble is read) the μ the rubble was saved with. Only the punch
+    // writes it into the world; a re-settle before it runs at its own μ.
     let source = match plan {
         Plan::Punch { rubble, friction } | Plan::Crosscheck { rubble, friction } => {
             if friction.is_some() {
@@ -399,12 +398,16 @@ fn continue_plan(
             record.rapier = Some(rapier);
             // The same starting rubble as the native punch: re-settled (by the native engine) at
             // a μ below the rubble's.
+            let w = load()?;
+            settings.friction.get_or_insert(w.numerics.friction);
             let (w, settled) =
-                settle_at_punch_friction(&scenario, name, &physics, &settings, load()?, dir, ctl, &mut record)?;
+                settle_at_punch_friction(&scenario, name, &physics, &settings, w, dir, ctl, &mut record)?;
             if settled {
                 used = RunFolder::new(dir).settle().rubble();
             }
             let mut scene = RapierScene::new(w, &rapier).map_err(other)?;
+            // rapier's own settle runs at the punch μ.
+            scene.set_friction(settings.friction.expect("resolved above"));
             scene.settle().map_err(|e| PhaseError::Unstable {
                 source: e,
                 dir: dir.to_path_buf(),
@@ -419,6 +422,7 @@ fn continue_plan(
                 (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
             } else {
                 let mut w = load()?;
+                settings.friction.get_or_insert(w.numerics.friction);
                 let wanted = scenario.numerics(name).map_err(LoadError::from)?;
                 if adopt_numerics(&mut w, wanted, settings.resettle).map_err(other)? {
                     eprintln!(
