@@ -325,10 +325,14 @@ fn write_figures(
             "δ [mm]",
             "α_t [°]",
             &[Series {
-                name: "α_t".into(),
+                name: if fa_pts.is_empty() {
+                    "α_t: v_b crosses v_t nowhere".into()
+                } else {
+                    "α_t".into()
+                },
                 points: fa_pts,
                 dashed: false,
-                markers: false,
+                markers: true,
                 colour: None,
                 tags: Vec::new(),
             }],
@@ -347,6 +351,14 @@ fn write_figures(
             dashed: false,
             markers: false,
             colour: None,
+            tags: Vec::new(),
+        },
+        Series {
+            name: String::new(),
+            points: vec![(r, sheet_y), (pool / 2.0, sheet_y)],
+            dashed: false,
+            markers: false,
+            colour: Some(1),
             tags: Vec::new(),
         },
         Series {

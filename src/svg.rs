@@ -297,6 +297,14 @@ fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_axis: YAxi
     let mut o = String::new();
     let width = width_for_legend(series.iter().map(|s| s.name.as_str()));
     axes(&mut o, &f, width, title, xlabel, ylabel);
+    if !series.iter().any(|s| s.points.iter().any(|p| shown(&p))) {
+        let _ = writeln!(
+            o,
+            r##"<text x="{:.2}" y="{:.2}" font-size="14" text-anchor="middle" fill="#666">no data</text>"##,
+            f.px((f.x.0 + f.x.1) / 2.0),
+            f.py((f.y.0 + f.y.1) / 2.0)
+        );
+    }
     for (i, s) in series.iter().enumerate() {
         let c = COLOURS[s.colour.unwrap_or(i) % COLOURS.len()];
         match glyphs[i] {
@@ -440,8 +448,9 @@ pub fn polygons(title: &str, xlabel: &str, ylabel: &str, polys: &[Vec<(f64, f64)
             pts.join(" ")
         );
     }
+    let mut entry = 0;
     for (i, s) in marks.iter().enumerate() {
-        let c = COLOURS[(i + 1) % COLOURS.len()];
+        let c = COLOURS[s.colour.unwrap_or(i + 1) % COLOURS.len()];
         let pts: Vec<String> = s
             .points
             .iter()
@@ -452,7 +461,11 @@ pub fn polygons(title: &str, xlabel: &str, ylabel: &str, polys: &[Vec<(f64, f64)
             r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
             pts.join(" ")
         );
-        legend_entry(&mut o, i, c, Glyph::Line { dashed: false }, &s.name);
+        // An unnamed mark continues a named one (same colour, no legend entry of its own).
+        if !s.name.is_empty() {
+            legend_entry(&mut o, entry, c, Glyph::Line { dashed: false }, &s.name);
+            entry += 1;
+        }
     }
     o.push_str("</svg>\n");
     o
