@@ -47,6 +47,14 @@ name = "r1"
 scenario = "tiny.toml"
 "#,
     );
+    // One engine first: the report says what is missing.
+    let one = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &["r1/base/0.3/native".into()]).unwrap();
+    assert_eq!(one.len(), 1);
+    let report = std::fs::read_to_string(dir.join("tiny_sweep.md")).unwrap();
+    assert!(
+        report.contains("1 of the manifest's 2 cases are finished") && report.contains("r1/base/0.3/rapier"),
+        "{report}"
+    );
     let done = keelsim::sweep::run(&manifest, &Control::default(), true, 2, &[]).unwrap();
     assert_eq!(done.len(), 2);
     for f in &done {

@@ -156,6 +156,22 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         root.join("runs").display(),
         m.name
     );
+    let cases = m.cases(root);
+    if rows.len() < cases.len() {
+        let missing: Vec<String> = cases
+            .iter()
+            .filter(|c| !rows.iter().any(|f| f.case.dir == c.dir))
+            .map(super::Case::selection)
+            .collect();
+        let _ = writeln!(
+            md,
+            "**{} of the manifest's {} cases are finished**; the tables below cover those. Not yet \
+             run: {}.\n",
+            rows.len(),
+            cases.len(),
+            missing.join(", ")
+        );
+    }
 
     // Side by side.
     let _ = writeln!(md, "## F_MAX and τ_δ0 from both engines\n");
