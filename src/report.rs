@@ -156,9 +156,11 @@ type Profiles = Vec<(f64, analysis::BottomProfile)>;
 /// At each field δ whose poses the punch saved: the displacement field v_r(r, y)
 /// (`field_XXXmm.csv` and `.svg`), the keel-bottom profile v_b(r) (`keel_bottom_XXXmm.csv`),
 /// the failure angle α_t and the compaction (`failure_angle.csv`), all against the rubble's
-/// vertices `p0` as punched. Returns the values at each δ and the profiles.
+/// vertices `p0` as punched (`start`, block by block), and the cut-away view
+/// (`cutaway_XXXmm.svg`). Returns the values at each δ and the profiles.
 fn fields_at_deltas(
     run: &RunFolder,
+    start: &[Vec<[f64; 3]>],
     p0: &[[f64; 3]],
     field_deltas: &[f64],
     scene: &Scene,
@@ -177,6 +179,11 @@ fn fields_at_deltas(
             continue;
         };
         let sample: PoseSample = serde_json::from_str(&t).map_err(err)?;
+        std::fs::write(
+            run.dir().join(format!("cutaway_{tag}.svg")),
+            cut_away(start, &sample.vertices, scene, fd, "Rubble"),
+        )
+        .map_err(err)?;
         let p = flat(&sample.vertices);
         let field = analysis::displacement_field(p0, &p, FIELD_DR, FIELD_DY, r_max.min(pool / 2.0), sheet_y, y_bottom);
         let mut csv = String::from("r_m,y_m,v_r_m,points\n");
@@ -260,12 +267,6 @@ fn write_figures(
     profiles: &[(f64, analysis::BottomProfile)],
     at_delta: &[AtDelta],
 ) -> Result<(), String> {
-    let Scene {
-        pool,
-        sheet_y,
-        d,
-        delta0,
-    } = *scene;
     let mut series = vec![Series {
         name: "F(δ)".into(),
         points: deltas
@@ -340,49 +341,76 @@ fn write_figures(
         ),
     )
     .map_err(err)?;
-    let polys: Vec<Vec<(f64, f64)>> = (0..rubble.bodies.len())
-        .map(|j| svg::hull_2d(rubble.block_vertices(j).iter().map(|p| (p.x, p.y)).collect()))
-        .collect();
-    let r = d / 2.0;
-    let marks = vec![
-        Series {
-            name: "sheet".into(),
-            points: vec![(-pool / 2.0, sheet_y), (-r, sheet_y)],
-            dashed: false,
-            markers: false,
-            colour: None,
-            tags: Vec::new(),
-        },
-        Series {
-            name: String::new(),
-            points: vec![(r, sheet_y), (pool / 2.0, sheet_y)],
-            dashed: false,
-            markers: false,
-            colour: Some(1),
-            tags: Vec::new(),
-        },
-        Series {
-            name: "indenter".into(),
-            points: vec![(-r, sheet_y + 0.3), (-r, -delta0), (r, -delta0), (r, sheet_y + 0.3)],
-            dashed: false,
-            markers: false,
-            colour: None,
-            tags: Vec::new(),
-        },
-    ];
+    let at_start = crate::experiment::punch::block_vertices(rubble);
     std::fs::write(
         dir.join("side_view.svg"),
-        svg::polygons(
-            "Rubble as punched (side view, all blocks projected on x–y)",
-            "x [m]",
-            "y [m]",
-            &polys,
-            &marks,
-        ),
+        cut_away(&at_start, &at_start, scene, 0.0, "Rubble as punched"),
     )
     .map_err(err)?;
-
     Ok(())
+}
+
+/// The rubble cut at z = 0 and seen along −z: the blocks whose centroid was behind the cut
+/// (z < 0) in the rubble as punched (`start`), drawn where they are (`now`) from the farthest
+/// to the nearest, each coloured by the height y₀ of its centroid as punched (as the reference
+/// study shows its snapshots), with the sheet and the indenter at δ = `delta`.
+fn cut_away(start: &[Vec<[f64; 3]>], now: &[Vec<[f64; 3]>], scene: &Scene, delta: f64, what: &str) -> String {
+    let centroid = |v: &[[f64; 3]]| {
+        let n = v.len() as f64;
+        v.iter()
+            .fold([0.0; 3], |c, p| [c[0] + p[0] / n, c[1] + p[1] / n, c[2] + p[2] / n])
+    };
+    let mut behind: Vec<(f64, f64, usize)> = start
+        .iter()
+        .enumerate()
+        .map(|(j, v)| (centroid(&now[j])[2], centroid(v), j))
+        .filter(|(_, c0, _)| c0[2] < 0.0)
+        .map(|(z, c0, j)| (z, c0[1], j))
+        .collect();
+    behind.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let polys: Vec<(Vec<(f64, f64)>, f64)> = behind
+        .iter()
+        .map(|&(_, y0, j)| (svg::hull_2d(now[j].iter().map(|p| (p[0], p[1])).collect()), y0))
+        .collect();
+    let (lo, hi) = polys
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let Scene {
+        pool,
+        sheet_y,
+        d,
+        delta0,
+    } = *scene;
+    let r = d / 2.0;
+    let bottom = -delta0 - delta;
+    let line = |points: Vec<(f64, f64)>, colour: usize| Series {
+        name: String::new(),
+        points,
+        dashed: false,
+        markers: false,
+        colour: Some(colour),
+        tags: Vec::new(),
+    };
+    let marks = [
+        line(vec![(-pool / 2.0, sheet_y), (-r, sheet_y)], 1),
+        line(vec![(r, sheet_y), (pool / 2.0, sheet_y)], 1),
+        line(
+            vec![(-r, sheet_y + 0.3), (-r, bottom), (r, bottom), (r, sheet_y + 0.3)],
+            2,
+        ),
+    ];
+    svg::coloured_polygons(
+        &format!(
+            "{what} at δ = {:.0} mm: blocks behind z = 0, seen along −z",
+            delta * 1e3
+        ),
+        "x [m]",
+        "y [m]",
+        &polys,
+        (lo, hi.max(lo + 1e-9)),
+        "y₀ [m]",
+        &marks,
+    )
 }
 
 /// Analyses the run folder `dir` and writes the report files into it, in stages: the record
@@ -444,14 +472,15 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         .collect();
 
     // Fields and profiles at the chosen δ, then the pictures.
-    let p0 = flat(&crate::experiment::punch::block_vertices(&rubble));
+    let start = crate::experiment::punch::block_vertices(&rubble);
+    let p0 = flat(&start);
     let scene = Scene {
         pool,
         sheet_y,
         d,
         delta0,
     };
-    let (at_delta, profiles) = fields_at_deltas(&run, &p0, &punch.field_deltas, &scene, keel.h_delta0_m)?;
+    let (at_delta, profiles) = fields_at_deltas(&run, &start, &p0, &punch.field_deltas, &scene, keel.h_delta0_m)?;
     let engine = record.engine.as_deref().unwrap_or("native");
     let friction = record.punch.as_ref().map_or(f64::NAN, |p| p.friction);
     write_figures(

@@ -1,4 +1,5 @@
-//! Minimal SVG figures: line plots with axes and legends, and cell maps with a colour bar.
+//! Minimal SVG figures: line plots with axes and legends, cell maps and coloured polygons (a
+//! view of the rubble) with a perceptually uniform colour map and a colour bar.
 //! Hand-written so the pictures need no plotting stack; every figure is a function of data.
 
 use std::fmt::Write;
@@ -368,10 +369,14 @@ pub fn cell_map(
     };
     let mut o = String::new();
     axes(&mut o, &f, W, title, xlabel, ylabel);
+    // The map spans (0, vmax]; zero and below in grey, apart from it.
+    let lo = vmin.max(0.0);
     let colour = |v: f64| {
-        let t = ((v - vmin) / (vmax - vmin).max(1e-12)).clamp(0.0, 1.0);
-        let (r, g, b) = (255.0 * t, 255.0 * (1.0 - (2.0 * t - 1.0).abs()), 255.0 * (1.0 - t));
-        format!("rgb({:.0},{:.0},{:.0})", r, g, b)
+        if v <= 0.0 {
+            ZERO_GREY.to_string()
+        } else {
+            viridis((v - lo) / (vmax - lo).max(1e-12))
+        }
     };
     for iy in 0..ny {
         for ix in 0..nx {
@@ -390,65 +395,140 @@ pub fn cell_map(
             );
         }
     }
-    for k in 0..=10 {
-        let v = vmin + (vmax - vmin) * k as f64 / 10.0;
-        let y = H - B - (H - T - B) * k as f64 / 10.0;
+    colour_bar(&mut o, lo, vmax, unit, &colour);
+    if vmin <= 0.0 {
         let _ = writeln!(
             o,
-            r#"<rect x="{}" y="{}" width="20" height="{:.2}" fill="{}"/><text x="{}" y="{}">{}</text>"#,
+            r#"<rect x="{}" y="{}" width="20" height="12" fill="{ZERO_GREY}"/><text x="{}" y="{}">≤ 0</text>"#,
             W - R + 20.0,
-            y - (H - T - B) / 10.0,
-            (H - T - B) / 10.0 + 0.5,
-            colour(v),
-            W - R + 45.0,
-            y + 4.0,
-            fmt((v * 1000.0).round() / 1000.0)
+            H - B + 14.0,
+            W - R + 47.0,
+            H - B + 24.0
         );
     }
-    let _ = writeln!(o, r#"<text x="{}" y="{}">{}</text>"#, W - R + 20.0, T - 8.0, esc(unit));
     o.push_str("</svg>\n");
     o
 }
 
-/// Polygons in the (x, y) plane (a side view), filled light and outlined.
-pub fn polygons(title: &str, xlabel: &str, ylabel: &str, polys: &[Vec<(f64, f64)>], marks: &[Series]) -> String {
-    let (x0, x1) = range(
+/// Grey of values at or below zero in a colour map.
+const ZERO_GREY: &str = "#d9d9d9";
+
+/// A perceptually uniform colour of `t` in [0, 1] (viridis, by linear interpolation between
+/// nine of its colours): dark blue through green to yellow.
+pub fn viridis(t: f64) -> String {
+    const STOPS: [(f64, f64, f64); 9] = [
+        (68.0, 1.0, 84.0),
+        (71.0, 44.0, 122.0),
+        (59.0, 81.0, 139.0),
+        (44.0, 113.0, 142.0),
+        (33.0, 144.0, 141.0),
+        (39.0, 173.0, 129.0),
+        (92.0, 200.0, 99.0),
+        (170.0, 220.0, 50.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let x = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let k = (x.floor() as usize).min(STOPS.len() - 2);
+    let u = x - k as f64;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    format!(
+        "rgb({:.0},{:.0},{:.0})",
+        a.0 + u * (b.0 - a.0),
+        a.1 + u * (b.1 - a.1),
+        a.2 + u * (b.2 - a.2)
+    )
+}
+
+/// A colour bar inside the right margin, from `vmin` (bottom) to `vmax` (top), with round
+/// ticks and the unit above it.
+fn colour_bar(o: &mut String, vmin: f64, vmax: f64, unit: &str, colour: &dyn Fn(f64) -> String) {
+    let (top, bottom) = (T + 20.0, H - B);
+    let bins = 40;
+    let h = (bottom - top) / bins as f64;
+    for k in 0..bins {
+        let v = vmin + (vmax - vmin) * (k as f64 + 0.5) / bins as f64;
+        let _ = writeln!(
+            o,
+            r#"<rect x="{}" y="{:.2}" width="20" height="{:.2}" fill="{}"/>"#,
+            W - R + 20.0,
+            bottom - (k + 1) as f64 * h,
+            h + 0.5,
+            colour(v)
+        );
+    }
+    for v in nice_ticks(vmin, vmax) {
+        if v < vmin || v > vmax {
+            continue;
+        }
+        let y = bottom - (bottom - top) * (v - vmin) / (vmax - vmin).max(1e-12);
+        let _ = writeln!(
+            o,
+            r#"<line x1="{}" y1="{y:.2}" x2="{}" y2="{y:.2}" stroke="black"/><text x="{}" y="{:.2}">{}</text>"#,
+            W - R + 40.0,
+            W - R + 44.0,
+            W - R + 47.0,
+            y + 4.0,
+            fmt(v)
+        );
+    }
+    let _ = writeln!(o, r#"<text x="{}" y="{}">{}</text>"#, W - R + 10.0, T + 10.0, esc(unit));
+}
+
+/// Filled convex polygons drawn in the order given (farthest first, for a view in depth),
+/// each coloured by its value on the viridis map from `vmin` to `vmax` with a colour bar
+/// labelled `unit`, over a grid of 1 unit of both axes (1 m in a view of the rubble), and the
+/// lines of `marks` (unlabelled, in their series colours) on top.
+#[allow(clippy::too_many_arguments)]
+pub fn coloured_polygons(
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    polys: &[(Vec<(f64, f64)>, f64)],
+    (vmin, vmax): (f64, f64),
+    unit: &str,
+    marks: &[Series],
+) -> String {
+    let all = || {
         polys
             .iter()
-            .flatten()
-            .map(|p| p.0)
-            .chain(marks.iter().flat_map(|s| s.points.iter().map(|p| p.0))),
-    );
-    let (y0, y1) = range(
-        polys
-            .iter()
-            .flatten()
-            .map(|p| p.1)
-            .chain(marks.iter().flat_map(|s| s.points.iter().map(|p| p.1))),
-    );
+            .flat_map(|p| p.0.iter())
+            .chain(marks.iter().flat_map(|s| s.points.iter()))
+    };
+    let (x0, x1) = range(all().map(|p| p.0));
+    let (y0, y1) = range(all().map(|p| p.1));
     let f = Frame {
         x: (x0, x1),
         y: (y0, y1),
         y_log: false,
     };
     let mut o = String::new();
-    axes(
-        &mut o,
-        &f,
-        width_for_legend(marks.iter().map(|s| s.name.as_str())),
-        title,
-        xlabel,
-        ylabel,
-    );
-    for p in polys {
+    axes(&mut o, &f, W, title, xlabel, ylabel);
+    let colour = |v: f64| viridis((v - vmin) / (vmax - vmin).max(1e-12));
+    for k in (x0.ceil() as i64)..=(x1.floor() as i64) {
+        let x = f.px(k as f64);
+        let _ = writeln!(
+            o,
+            r##"<line x1="{x:.1}" y1="{T}" x2="{x:.1}" y2="{}" stroke="#eee"/>"##,
+            H - B
+        );
+    }
+    for k in (y0.ceil() as i64)..=(y1.floor() as i64) {
+        let y = f.py(k as f64);
+        let _ = writeln!(
+            o,
+            r##"<line x1="{L}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#eee"/>"##,
+            W - R
+        );
+    }
+    for (p, v) in polys {
         let pts: Vec<String> = p.iter().map(|q| format!("{:.1},{:.1}", f.px(q.0), f.py(q.1))).collect();
         let _ = writeln!(
             o,
-            r##"<polygon points="{}" fill="#cfe3f3" fill-opacity="0.5" stroke="#2b5d8a" stroke-width="0.4"/>"##,
-            pts.join(" ")
+            r##"<polygon points="{}" fill="{}" stroke="#222" stroke-width="0.4"/>"##,
+            pts.join(" "),
+            colour(*v)
         );
     }
-    let mut entry = 0;
     for (i, s) in marks.iter().enumerate() {
         let c = COLOURS[s.colour.unwrap_or(i + 1) % COLOURS.len()];
         let pts: Vec<String> = s
@@ -461,12 +541,8 @@ pub fn polygons(title: &str, xlabel: &str, ylabel: &str, polys: &[Vec<(f64, f64)
             r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
             pts.join(" ")
         );
-        // An unnamed mark continues a named one (same colour, no legend entry of its own).
-        if !s.name.is_empty() {
-            legend_entry(&mut o, entry, c, Glyph::Line { dashed: false }, &s.name);
-            entry += 1;
-        }
     }
+    colour_bar(&mut o, vmin, vmax, unit, &colour);
     o.push_str("</svg>\n");
     o
 }

@@ -65,6 +65,11 @@ scenario = "tiny.toml"
         let force = std::fs::read_to_string(f.case.dir.join("force.csv")).unwrap();
         assert_eq!(force.lines().count(), 31, "{}", f.case.dir.display());
         assert!(s.f_max_n.is_some_and(|f| f > 0.0), "{s:?}");
+        // The cut-away views, coloured by y₀, as punched and at the field δ.
+        for view in ["side_view.svg", "cutaway_030mm.svg"] {
+            let svg = std::fs::read_to_string(f.case.dir.join(view)).unwrap();
+            assert!(svg.contains("y₀ [m]") && svg.contains("<polygon"), "{view}");
+        }
     }
     let rapier = done.iter().find(|f| f.case.engine == "rapier").unwrap();
     assert_eq!(rapier.summary.rapier.unwrap().settle, 0.2);

@@ -178,6 +178,7 @@ pub fn is_keelsim_file(name: &str) -> bool {
         ("poses_delta_", "mm.json"),
         ("field_", "mm.csv"),
         ("field_", "mm.svg"),
+        ("cutaway_", "mm.svg"),
         ("keel_bottom_", "mm.csv"),
     ];
     NAMES.contains(&name)
