@@ -67,7 +67,8 @@ fn ratio_stats(v: &[f64]) -> String {
     }
 }
 
-/// The keel bottom (r, y) at δ = `delta_m` of a run (its `keel_bottom_<mm>mm.csv`).
+/// The keel bottom's downward displacement (r in m, v_b in mm) at δ = `delta_m` of a run (its
+/// `keel_bottom_<mm>mm.csv`).
 fn read_keel_bottom(dir: &Path, delta_m: f64) -> Vec<(f64, f64)> {
     let Ok(mut r) = csv::Reader::from_path(RunFolder::new(dir).keel_bottom_csv(delta_m)) else {
         return Vec::new();
@@ -75,7 +76,7 @@ fn read_keel_bottom(dir: &Path, delta_m: f64) -> Vec<(f64, f64)> {
     r.records()
         .filter_map(|rec| {
             let rec = rec.ok()?;
-            Some((rec[0].parse().ok()?, rec[2].parse().ok()?))
+            Some((rec[0].parse().ok()?, rec[1].parse::<f64>().ok()? * 1e3))
         })
         .collect()
 }
@@ -373,8 +374,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let _ = writeln!(
             md,
             "α_t: the failure angle the analysis finds at the last recorded δ (\"–\": the keel bottom \
-             shows no crossing there); the pictures set the keel-bottom profiles of both engines at \
-             that δ side by side (protocol base, each μ).\n"
+             shows no crossing there); the pictures set the keel-bottom displacement v_b(r) of both \
+             engines at that δ side by side (protocol base, each μ).\n"
         );
         let _ = writeln!(
             md,
@@ -426,9 +427,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             std::fs::write(
                 root.join(&file),
                 svg::line_plot(
-                    &format!("Keel bottom at δ = {:.0} mm, rubble {}", d * 1e3, r.name),
+                    &format!("Keel-bottom displacement at δ = {:.0} mm, rubble {}", d * 1e3, r.name),
                     "r [m]",
-                    "y [m]",
+                    "v_b [mm]",
                     &series,
                     true,
                 ),
