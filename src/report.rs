@@ -176,6 +176,11 @@ fn fields_at_deltas(
     for &fd in field_deltas {
         let tag = format!("{:03}mm", (fd * 1000.0).round() as u64);
         let Ok(t) = std::fs::read_to_string(run.poses(fd)) else {
+            eprintln!(
+                "keelsim: warning: {} is missing: the fields, keel bottom and failure angle at δ = {} mm are left out",
+                run.poses(fd).display(),
+                (fd * 1000.0).round()
+            );
             continue;
         };
         let sample: PoseSample = serde_json::from_str(&t).map_err(err)?;
@@ -430,7 +435,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
             dir.display()
         );
     }
-    let rubble_path = record.rubble.clone().ok_or("the run has no rubble")?;
+    let rubble_path = run.locate(&record.rubble.clone().ok_or("the run has no rubble")?);
     let rubble = SavedState::load(&rubble_path)?.restore()?;
     let ind = sc.indenter.as_ref().ok_or("the scenario has no [indenter]")?;
     let pool = sc.pool.as_ref().ok_or("the scenario has no [pool]")?.side_m;

@@ -101,6 +101,31 @@ impl RunFolder {
         self.dir.join("reused_from.txt")
     }
 
+    /// A saved state the record names, as found now: the recorded path if it exists; else, for
+    /// a folder moved or copied since it ran, the same file in this folder (its own
+    /// `rubble.json`, or `settle/rubble.json` for a re-settled rubble); else the recorded path
+    /// (whose error then names it).
+    pub fn locate(&self, recorded: &Path) -> PathBuf {
+        if checkpoint::exists(recorded) {
+            return recorded.to_path_buf();
+        }
+        let in_settle = recorded
+            .parent()
+            .and_then(|p| p.file_name())
+            .is_some_and(|n| n == "settle");
+        let here = if in_settle {
+            self.settle().rubble()
+        } else {
+            self.rubble()
+        };
+        let same_name = recorded.file_name() == here.file_name();
+        if same_name && checkpoint::exists(&here) {
+            here
+        } else {
+            recorded.to_path_buf()
+        }
+    }
+
     /// The scenario text and the name messages give it (its path).
     pub fn read_scenario(&self) -> Result<(String, String), String> {
         let path = self.scenario();
@@ -222,6 +247,22 @@ mod tests {
         assert_eq!(run.read_record().unwrap().engine.as_deref(), Some("native"));
         assert_eq!(run.settle().dir(), dir.join("settle"));
         assert!(!run.finished());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_moved_folder_finds_its_own_rubble() {
+        let dir = std::env::temp_dir().join(format!("keelsim_locate_{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("settle")).unwrap();
+        let run = RunFolder::new(&dir);
+        std::fs::write(run.rubble(), "{}").unwrap();
+        std::fs::write(run.settle().rubble(), "{}").unwrap();
+        let gone = Path::new("/nowhere/runs/old_place");
+        assert_eq!(run.locate(&gone.join("rubble.json")), run.rubble());
+        assert_eq!(run.locate(&gone.join("settle/rubble.json")), run.settle().rubble());
+        // A rubble of another name, or one that exists, is taken as recorded.
+        assert_eq!(run.locate(&gone.join("other.json")), gone.join("other.json"));
+        assert_eq!(run.locate(&run.rubble()), run.rubble());
         let _ = std::fs::remove_dir_all(&dir);
     }
 
