@@ -3,7 +3,7 @@
 //! `summary.json`, the profile and field CSVs and the SVG pictures. `keelsim analyse DIR`
 //! reruns it on a finished folder.
 
-use crate::analysis::keel::{keel_of, KeelGeometry};
+use crate::analysis::keel::{keel_of, KeelGeometry, KeelScene};
 use crate::analysis::{self, PlateauRule};
 use crate::checkpoint::SavedState;
 use crate::experiment::punch::PoseSample;
@@ -141,15 +141,6 @@ pub fn analyse_rubble(dir: &Path) -> Result<KeelGeometry, String> {
     Ok(keel)
 }
 
-/// The pool, sheet and indenter of a run as the analysis needs them (m).
-struct Scene {
-    pool: f64,
-    sheet_y: f64,
-    /// Indenter diameter.
-    d: f64,
-    delta0: f64,
-}
-
 /// Keel-bottom profiles by δ (m).
 type Profiles = Vec<(f64, analysis::BottomProfile)>;
 
@@ -163,10 +154,10 @@ fn fields_at_deltas(
     start: &[Vec<[f64; 3]>],
     p0: &[[f64; 3]],
     field_deltas: &[f64],
-    scene: &Scene,
+    scene: &KeelScene,
     h_delta0: f64,
 ) -> Result<(Vec<AtDelta>, Profiles), String> {
-    let Scene { pool, sheet_y, d, .. } = *scene;
+    let (pool, sheet_y, d) = (scene.pool_side_m, scene.sheet_y_m, scene.indenter_diameter_m);
     let bottom = analysis::keel_bottom_points(p0, BOTTOM_CELL);
     let r_max = pool / 2.0 * std::f64::consts::SQRT_2;
     let y_bottom = p0.iter().map(|p| p[1]).fold(0.0, f64::min);
@@ -265,7 +256,7 @@ fn fields_at_deltas(
 fn write_figures(
     dir: &Path,
     rubble: &World,
-    scene: &Scene,
+    scene: &KeelScene,
     (deltas, forces): (&[f64], &[f64]),
     plat: Option<analysis::Plateau>,
     (engine, friction): (&str, f64),
@@ -359,7 +350,7 @@ fn write_figures(
 /// (z < 0) in the rubble as punched (`start`), drawn where they are (`now`) from the farthest
 /// to the nearest, each coloured by the height y₀ of its centroid as punched (as the reference
 /// study shows its snapshots), with the sheet and the indenter at δ = `delta`.
-fn cut_away(start: &[Vec<[f64; 3]>], now: &[Vec<[f64; 3]>], scene: &Scene, delta: f64, what: &str) -> String {
+fn cut_away(start: &[Vec<[f64; 3]>], now: &[Vec<[f64; 3]>], scene: &KeelScene, delta: f64, what: &str) -> String {
     let centroid = |v: &[[f64; 3]]| {
         let n = v.len() as f64;
         v.iter()
@@ -380,12 +371,12 @@ fn cut_away(start: &[Vec<[f64; 3]>], now: &[Vec<[f64; 3]>], scene: &Scene, delta
     let (lo, hi) = polys
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
-    let Scene {
-        pool,
-        sheet_y,
-        d,
-        delta0,
-    } = *scene;
+    let (pool, sheet_y, d, delta0) = (
+        scene.pool_side_m,
+        scene.sheet_y_m,
+        scene.indenter_diameter_m,
+        scene.delta0(),
+    );
     let r = d / 2.0;
     let bottom = -delta0 - delta;
     let line = |points: Vec<(f64, f64)>, colour: usize| Series {
@@ -438,10 +429,8 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     let rubble_path = run.locate(&record.rubble.clone().ok_or("the run has no rubble")?);
     let rubble = SavedState::load(&rubble_path)?.restore()?;
     let ind = sc.indenter.as_ref().ok_or("the scenario has no [indenter]")?;
-    let pool = sc.pool.as_ref().ok_or("the scenario has no [pool]")?.side_m;
-    let sheet_y = sc.sheet.as_ref().and_then(|s| s.bottom_y_m).unwrap_or(0.0);
-    let d = ind.diameter_m;
-    let delta0 = sheet_y - ind.bottom_y_m;
+    let scene = sc.keel_scene(&name)?;
+    let (pool, d, delta0) = (scene.pool_side_m, scene.indenter_diameter_m, scene.delta0());
     let punch = sc
         .punch_settings(&name)
         .map_err(err)?
@@ -449,7 +438,7 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     let phys = rubble.physics;
 
     // Keel geometry of the rubble as punched.
-    let keel = keel_of(&rubble, &sc.keel_scene(&name)?);
+    let keel = keel_of(&rubble, &scene);
     let (eta, ice) = (keel.porosity, keel.ice_volume_m3);
 
     // The force record.
@@ -479,12 +468,6 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     // Fields and profiles at the chosen δ, then the pictures.
     let start = crate::experiment::punch::block_vertices(&rubble);
     let p0 = flat(&start);
-    let scene = Scene {
-        pool,
-        sheet_y,
-        d,
-        delta0,
-    };
     let (at_delta, profiles) = fields_at_deltas(&run, &start, &p0, &punch.field_deltas, &scene, keel.h_delta0_m)?;
     let engine = record.engine.as_deref().unwrap_or("native");
     let friction = record.punch.as_ref().map_or(f64::NAN, |p| p.friction);

@@ -60,10 +60,17 @@ pub struct KeelScene {
     pub indenter_bottom_y_m: f64,
 }
 
+impl KeelScene {
+    /// δ0 (m): how far the indenter's bottom starts below the sheet's.
+    pub fn delta0(&self) -> f64 {
+        self.sheet_y_m - self.indenter_bottom_y_m
+    }
+}
+
 /// The keel geometry of `rubble` in scene `scene`.
 pub fn keel_of(rubble: &World, scene: &KeelScene) -> KeelGeometry {
     let (pool, sheet_y) = (scene.pool_side_m, scene.sheet_y_m);
-    let (d, delta0) = (scene.indenter_diameter_m, sheet_y - scene.indenter_bottom_y_m);
+    let (d, delta0) = (scene.indenter_diameter_m, scene.delta0());
     let keel = super::keel_thickness(&convex_blocks(rubble), pool, KEEL_CELL, sheet_y, d, delta0);
     let ice: f64 = rubble
         .bodies

@@ -13,9 +13,6 @@ use nalgebra::{Point3, Vector3};
 /// Most planes a boundary solid may have (indenter: sides + bottom).
 pub const MAX_PLANES: usize = 1024;
 
-/// Solids of at most this many planes keep their per-plane work on the stack.
-const SMALL_SOLID_PLANES: usize = 64;
-
 fn integrate_positions(
     poly: &Polygon<3>,
     normal: &Vector3<f64>,
@@ -45,27 +42,23 @@ fn plane_value(p: &Plane, v: &[f64; 3]) -> f64 {
 /// linear. Planes that cannot be the nearest anywhere on the triangle are pruned: with
 /// U = min_g max_vertices d_g an upper bound of d_min on the triangle, plane f can be the
 /// nearest only if min_vertices d_f ≤ U.
-/// The planes are `first` followed by `rest` (so a moving face needs no new list).
+/// The planes are `first` followed by `rest` (so a moving face needs no new list); `depths`
+/// is scratch for the planes' smallest vertex depths, reused across the triangles of a block
+/// (grown, never zeroed, per triangle).
 pub fn triangle_in_solid(
     tri: &[Point3<f64>; 3],
     first: &Plane,
     rest: &[Plane],
     potential_depth: f64,
+    depths: &mut Vec<f64>,
 ) -> PolygonIntegrals {
     let mut out = PolygonIntegrals::default();
     let g_count = (rest.len() + 1).min(MAX_PLANES);
     let plane = |g: usize| if g == 0 { first } else { &rest[g - 1] };
-    // The nearest-plane depths on the stack for the common solids (a half-space has one
-    // plane, the indenter its sides + 1); zeroing MAX_PLANES of them for every triangle of a
-    // block under the sheet cost more than the clipping.
-    let mut small = [0.0f64; SMALL_SOLID_PLANES];
-    let mut large = Vec::new();
-    let dmin: &mut [f64] = if g_count <= SMALL_SOLID_PLANES {
-        &mut small[..g_count]
-    } else {
-        large.resize(g_count, 0.0);
-        &mut large
-    };
+    if depths.len() < g_count {
+        depths.resize(g_count, 0.0);
+    }
+    let dmin = &mut depths[..g_count];
     let mut u = f64::INFINITY;
     for g in 0..g_count {
         let p = plane(g);
@@ -152,9 +145,10 @@ pub fn triangle_in_boundary(
     boundary: &Boundary,
     t: f64,
     potential_depth: f64,
+    depths: &mut Vec<f64>,
 ) -> PolygonIntegrals {
     match &boundary.kind {
-        BoundaryKind::HalfSpace { plane } => triangle_in_solid(tri, plane, &[], potential_depth),
+        BoundaryKind::HalfSpace { plane } => triangle_in_solid(tri, plane, &[], potential_depth, depths),
         BoundaryKind::Sheet { bottom_y, hole, .. } => {
             let plane = Plane {
                 normal: -Vector3::y(),
@@ -179,6 +173,7 @@ pub fn triangle_in_boundary(
                 },
                 sides,
                 potential_depth,
+                depths,
             )
         }
     }
@@ -216,12 +211,13 @@ pub fn block_boundary(
     let v_wall = boundary.velocity(t);
     let c = b.position;
     let p_ref = boundary.reference_point(t).coords;
+    let mut depths = Vec::new();
     for e in 0..shape.tets.len() {
         let (s0, s1) = shape.tet_boundary[e];
         let mut sum = RoleSum::default();
         for bt in &shape.boundary[s0 as usize..s1 as usize] {
             let tri = bt.vertices.map(|i| verts[i as usize]);
-            let ig = triangle_in_boundary(&tri, boundary, t, potential_depth);
+            let ig = triangle_in_boundary(&tri, boundary, t, potential_depth, &mut depths);
             if ig.area > 0.0 {
                 // Moments about the block centroid: shift x by −c.
                 let shifted = PolygonIntegrals {
