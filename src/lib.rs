@@ -23,7 +23,8 @@
 //!
 //! The experiment
 //! - [`experiment`]: generation, punch, the rapier cross-check model, the phases' shared
-//!   plumbing and the run folder ([`experiment::run_folder`]);
+//!   plumbing, the setup resolved once from a scenario and the overrides
+//!   ([`experiment::setup`]) and the run folder ([`experiment::run_folder`]);
 //! - [`progress`]: progress bars and log lines of long phases.
 //!
 //! Analysis, reports, ensembles

@@ -245,6 +245,43 @@ fn a_bad_punch_key_fails_before_the_generation_starts() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn an_override_is_held_to_the_rule_of_its_key_and_the_error_names_both() {
+    use keelsim::experiment::{setup::Setup, Plan};
+    let text = include_str!("../scenarios/quick.toml");
+    let punch = |friction| Plan::Punch {
+        rubble: QUICK_RUBBLE.into(),
+        friction,
+    };
+    // The library path (a sweep, a resumed run) takes the override through the same rule as
+    // `punch.friction`, whoever parsed the command line.
+    let err = Setup::resolve(text, "quick.toml", &punch(Some(5.0)))
+        .unwrap_err()
+        .to_string();
+    for part in ["quick.toml", "--friction (for punch.friction)", "5", "[0, 2]"] {
+        assert!(err.contains(part), "{part:?} missing from: {err}");
+    }
+    // A valid override is the punch's μ, and the scenario's own is kept without one.
+    let set = Setup::resolve(text, "quick.toml", &punch(Some(0.6))).unwrap();
+    assert_eq!(set.punch().friction, Some(0.6));
+    let own = Setup::resolve(text, "quick.toml", &punch(None)).unwrap();
+    assert_eq!(
+        own.punch().friction,
+        Some(0.3),
+        "scenarios/quick.toml punches at μ = 0.3"
+    );
+    // What the plan needs must be there: a punch without [punch], a generation without [rubble].
+    let no_punch = text.split("[punch]").next().unwrap();
+    let err = Setup::resolve(no_punch, "quick.toml", &punch(None))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("punch") && err.contains("missing"), "{err}");
+    let err = Setup::resolve(no_punch.split("[rubble]").next().unwrap(), "quick.toml", &Plan::Full)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("rubble") && err.contains("missing"), "{err}");
+}
+
 /// A scene of two 1.1 × 0.2 × 1.1 m boxes, the second's centroid at `second` (m), with
 /// `header` (TOML) before them, built: the world and its run settings.
 fn two_boxes(header: &str, second: [f64; 3]) -> (keelsim::world::World, keelsim::scenario::RunSettings) {

@@ -11,10 +11,10 @@ pub mod generation;
 pub mod phase;
 pub mod punch;
 pub mod run_folder;
+pub mod setup;
 
 use crate::checkpoint::{self, SavedState};
-use crate::dynamics::Numerics;
-use crate::scenario::{LoadError, Scenario};
+use crate::scenario::LoadError;
 use crate::world::World;
 use crosscheck::RapierScene;
 use generation::{generate, GenerationOutcome};
@@ -22,6 +22,7 @@ use phase::{adopt_boundaries, adopt_numerics, Control, PhaseError, PhaseProgress
 use punch::{punch, PunchEngine, PunchOutcome};
 use run_folder::RunFolder;
 use serde::{Deserialize, Serialize};
+use setup::Setup;
 use std::path::{Path, PathBuf};
 
 /// What a run folder is for.
@@ -85,6 +86,7 @@ pub fn start(
     dir: &Path,
     ctl: &Control,
 ) -> Result<ExperimentRecord, ExperimentError> {
+    let setup = Setup::resolve(text, name, &plan)?;
     std::fs::create_dir_all(dir).map_err(other)?;
     checkpoint::write_file_whole(&RunFolder::new(dir).scenario(), text).map_err(other)?;
     checkpoint::write_file_whole(
@@ -98,7 +100,7 @@ pub fn start(
         ..Default::default()
     };
     save_record(dir, &record)?;
-    continue_plan(text, name, &plan, dir, ctl, None, record)
+    continue_plan(&setup, &plan, dir, ctl, None, record)
 }
 
 /// Continues the run in `dir` from its checkpoint (or from the last finished phase).
@@ -159,7 +161,8 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
         );
     }
     let name = RunFolder::new(dir).scenario().display().to_string();
-    continue_plan(&text, &name, &plan, dir, ctl, saved, record)
+    let setup = Setup::resolve(&text, &name, &plan)?;
+    continue_plan(&setup, &plan, dir, ctl, saved, record)
 }
 
 /// Removes, saying so, the `.partial` files a kill while saving a state can leave beside it
@@ -211,11 +214,8 @@ pub fn settle_friction(settings: &crate::settings::PunchSettings, mu_saved: f64)
 /// `generation.csv`, checkpoints and `rubble.json`), and the punch starts from that rubble.
 /// The world returned keeps the μ it re-settled at: the punch sets its own. Returns the
 /// rubble to punch and whether it re-settled. Resumes a settle that was interrupted.
-#[allow(clippy::too_many_arguments)]
 fn settle_at_punch_friction(
-    scenario: &Scenario,
-    name: &str,
-    physics: &crate::dynamics::Physics,
+    setup: &Setup,
     settings: &crate::settings::PunchSettings,
     w: World,
     dir: &Path,
@@ -247,7 +247,8 @@ fn settle_at_punch_friction(
             "set punch.settle_at_lower_friction = false",
         )
     };
-    let (_, g) = scenario.generation(name, physics).map_err(LoadError::from)?.ok_or_else(|| {
+    let name = &setup.name;
+    let g = setup.generation.as_ref().ok_or_else(|| {
         other(format!(
             "{name}: the rubble saved with μ = {mu_saved} re-settles at μ = {mu} first ({why}), which needs the scenario's [rubble] settings (drag, settle speed, durations); add [rubble] or {fix}"
         ))
@@ -268,7 +269,7 @@ fn settle_at_punch_friction(
         }
         (fresh, None)
     };
-    let out = generate(&mut world, &g, &settle_dir, ctl, progress.as_ref()).map_err(|e| match e {
+    let out = generate(&mut world, g, &settle_dir, ctl, progress.as_ref()).map_err(|e| match e {
         PhaseError::Interrupted { time, checkpoint, .. } => PhaseError::Interrupted {
             time,
             checkpoint,
@@ -279,7 +280,7 @@ fn settle_at_punch_friction(
     warn_unsettled(
         "the re-settle before the punch",
         "the punch starts from the rubble as it is",
-        &g,
+        g,
         &out,
     );
     record.settle = Some(out);
@@ -297,27 +298,19 @@ fn save_record(dir: &Path, r: &ExperimentRecord) -> Result<(), ExperimentError> 
     RunFolder::new(dir).write_record(r).map_err(other)
 }
 
+/// Runs the phases of `plan` that `record` does not hold yet, from the checkpoint `saved`
+/// where there is one: the generation, then (re-settle and) the punch.
 fn continue_plan(
-    text: &str,
-    name: &str,
+    setup: &Setup,
     plan: &Plan,
     dir: &Path,
     ctl: &Control,
     saved: Option<SavedState>,
     mut record: ExperimentRecord,
 ) -> Result<ExperimentRecord, ExperimentError> {
-    let scenario = Scenario::parse(text, name)?;
+    let name = setup.name.as_str();
     if record.scenario.is_empty() {
         record.scenario = name.to_string();
-    }
-    let physics = scenario.physics(name).map_err(LoadError::from)?;
-    // Every part of the scenario the plan will use is checked before the first step, so a
-    // bad [punch] or [rapier] key fails now, not after a generation of many minutes.
-    if !matches!(plan, Plan::Generate) {
-        scenario.punch_settings(name).map_err(LoadError::from)?;
-    }
-    if matches!(plan, Plan::Crosscheck { .. }) {
-        scenario.rapier_settings(name).map_err(LoadError::from)?;
     }
     let progress: Option<PhaseProgress> = saved
         .as_ref()
@@ -326,60 +319,42 @@ fn continue_plan(
     let rubble_path = RunFolder::new(dir).rubble();
 
     // Phase 1: generation.
-    if matches!(plan, Plan::Generate | Plan::Full) && record.generation.is_none() {
-        let (_, g) = scenario
-            .generation(name, &physics)
-            .map_err(LoadError::from)?
-            .ok_or_else(|| other(format!("{name}: the scenario has no [rubble] section to generate")))?;
+    if let (Plan::Generate | Plan::Full, None, Some(g)) = (plan, &record.generation, &setup.generation) {
         let (mut world, resume_progress) = if in_phase("generation") {
             (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
         } else {
-            (scenario.build(name)?.0, None)
+            (setup.build()?, None)
         };
         for w in &world.warnings {
             eprintln!("keelsim: {w}");
         }
-        let out = generate(&mut world, &g, dir, ctl, resume_progress.as_ref())?;
-        warn_unsettled("generation", "the rubble is saved as it is", &g, &out);
+        let out = generate(&mut world, g, dir, ctl, resume_progress.as_ref())?;
+        warn_unsettled("generation", "the rubble is saved as it is", g, &out);
         record.generation = Some(out);
         record.rubble = Some(rubble_path.clone());
-        record.keel = scenario
-            .keel_scene(name)
-            .ok()
-            .map(|scene| crate::analysis::keel::keel_of(&world, &scene));
+        record.keel = setup
+            .keel_scene
+            .as_ref()
+            .map(|scene| crate::analysis::keel::keel_of(&world, scene));
         save_record(dir, &record)?;
     }
     if matches!(plan, Plan::Generate) {
         return Ok(record);
     }
 
-    // Phase 2: the punch.
-    let settings = scenario
-        .punch_settings(name)
-        .map_err(LoadError::from)?
-        .ok_or_else(|| other(format!("{name}: the scenario has no [punch] section")))?;
-    let mut settings = settings;
-    // The punch μ, resolved once: the command line's, else the scenario's `punch.friction`,
-    // else (below, once the rubble is read) the μ the rubble was saved with. Only the punch
-    // writes it into the world; a re-settle before it runs at its own μ.
+    // Phase 2: the punch. Its μ is the setup's (`--friction`, else `punch.friction`), else
+    // (below, once the rubble is read) the μ the rubble was saved with. Only the punch writes
+    // it into the world; a re-settle before it runs at its own μ.
+    let mut settings = setup.punch().clone();
     let source = match plan {
-        Plan::Punch { rubble, friction } | Plan::Crosscheck { rubble, friction } => {
-            if friction.is_some() {
-                settings.friction = *friction;
-            }
-            rubble.clone()
-        }
+        Plan::Punch { rubble, .. } | Plan::Crosscheck { rubble, .. } => rubble.clone(),
         _ => rubble_path,
     };
     if record.punch.is_none() {
         // The saved rubble, with the scenario's boundary friction and indenter kinematics.
         let load = || -> Result<World, ExperimentError> {
             let mut w = SavedState::load(&source).map_err(other)?.restore().map_err(other)?;
-            let numerics = Numerics {
-                polygon_sides: w.numerics.polygon_sides,
-                ..scenario.numerics(name).map_err(LoadError::from)?
-            };
-            let wanted = scenario.boundaries(name, &numerics).map_err(LoadError::from)?;
+            let wanted = setup.boundaries(w.numerics.polygon_sides)?;
             let changes = adopt_boundaries(&mut w, &wanted).map_err(|e| other(format!("{name}: {e}")))?;
             if !changes.is_empty() {
                 eprintln!(
@@ -393,15 +368,16 @@ fn continue_plan(
         // The rubble the punch starts from (the re-settled one, if it re-settled).
         let mut used = source.clone();
         if let Plan::Crosscheck { .. } = plan {
-            let rapier = scenario.rapier_settings(name).map_err(LoadError::from)?;
+            let rapier = setup
+                .rapier
+                .expect("a cross-check's setup has [rapier] (Setup::resolve)");
             record.engine = Some("rapier".into());
             record.rapier = Some(rapier);
             // The same starting rubble as the native punch: re-settled (by the native engine) at
             // a μ below the rubble's.
             let w = load()?;
             settings.friction.get_or_insert(w.numerics.friction);
-            let (w, settled) =
-                settle_at_punch_friction(&scenario, name, &physics, &settings, w, dir, ctl, &mut record)?;
+            let (w, settled) = settle_at_punch_friction(setup, &settings, w, dir, ctl, &mut record)?;
             if settled {
                 used = RunFolder::new(dir).settle().rubble();
             }
@@ -423,15 +399,13 @@ fn continue_plan(
             } else {
                 let mut w = load()?;
                 settings.friction.get_or_insert(w.numerics.friction);
-                let wanted = scenario.numerics(name).map_err(LoadError::from)?;
-                if adopt_numerics(&mut w, wanted, settings.resettle).map_err(other)? {
+                if adopt_numerics(&mut w, setup.numerics, settings.resettle).map_err(other)? {
                     eprintln!(
                         "keelsim: the rubble was saved with other numerics; it re-settled for {} s with the scenario's (dt = {:e} s, s = {:e} N/m², c = {:e} N s/m³, v_ε = {:e} m/s) before the punch",
                         settings.resettle, w.numerics.dt, w.numerics.penalty, w.numerics.damping, w.numerics.slip_epsilon
                     );
                 }
-                let (w, settled) =
-                    settle_at_punch_friction(&scenario, name, &physics, &settings, w, dir, ctl, &mut record)?;
+                let (w, settled) = settle_at_punch_friction(setup, &settings, w, dir, ctl, &mut record)?;
                 if settled {
                     used = RunFolder::new(dir).settle().rubble();
                 }

@@ -327,13 +327,15 @@ fn reuse_settle(c: &Case, text: &str, source: &Path, cases: &[Case]) -> Result<O
         return Ok(None);
     }
     let name = RunFolder::new(&c.dir).scenario().display().to_string();
-    let parsed = crate::scenario::Scenario::parse(text, &name).map_err(|e| e.to_string());
-    let Ok(Some(mut settings)) = parsed.and_then(|s| s.punch_settings(&name).map_err(|e| e.to_string())) else {
+    let plan = experiment::Plan::Punch {
+        rubble: source.to_path_buf(),
+        friction: Some(c.friction),
+    };
+    let Ok(setup) = experiment::setup::Setup::resolve(text, &name, &plan) else {
         return Ok(None);
     };
-    settings.friction = Some(c.friction);
     let mu_saved = checkpoint::SavedState::load(source)?.numerics.friction;
-    let Some(mu) = experiment::settle_friction(&settings, mu_saved) else {
+    let Some(mu) = experiment::settle_friction(setup.punch(), mu_saved) else {
         return Ok(None);
     };
     let Some(mine) = settle_inputs(text) else {
