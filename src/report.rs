@@ -19,6 +19,8 @@ pub const FAILURE_THRESHOLD: f64 = 0.1;
 /// Bins of the displacement field (m).
 pub const FIELD_DR: f64 = 0.25;
 pub const FIELD_DY: f64 = 0.2;
+/// The contours drawn on a displacement field at δ: v_r = c δ for each c here.
+pub const FIELD_CONTOURS: [f64; 5] = [0.1, 0.3, 0.5, 0.7, 0.9];
 /// Columns that define keel-bottom points, and the radial bins of v_b (m).
 pub const BOTTOM_CELL: f64 = 0.5;
 pub const BOTTOM_DR: f64 = 0.25;
@@ -141,6 +143,44 @@ pub fn analyse_rubble(dir: &Path) -> Result<KeelGeometry, String> {
     Ok(keel)
 }
 
+/// The mean of v_r/δ at δ = `delta_m` over the analysed run folders `dirs`
+/// (`analysis::mean_normalised_field` of their `field_XXXmm.csv`).
+pub fn mean_field(dirs: &[&Path], delta_m: f64) -> Result<analysis::Field, String> {
+    let mut fields = Vec::new();
+    for dir in dirs {
+        let run = RunFolder::new(dir);
+        let (text, name) = run.read_scenario()?;
+        let sheet_y = Scenario::parse(&text, &name).map_err(err)?.keel_scene(&name)?.sheet_y_m;
+        let path = run.field_csv(delta_m);
+        let csv = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let field = analysis::Field::from_csv(&csv, FIELD_DR, FIELD_DY, sheet_y)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        fields.push((field, delta_m));
+    }
+    analysis::mean_normalised_field(&fields)
+}
+
+/// The map of a mean field of v_r/δ (`mean_field`) with its contours.
+pub fn mean_field_map(title: &str, f: &analysis::Field) -> String {
+    let vmax = f.mean.iter().cloned().filter(|v| v.is_finite()).fold(1.0, f64::max);
+    let vmin = f.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
+    svg::cell_map(
+        title,
+        "r [m] (initial)",
+        "y [m] (initial)",
+        f.nr,
+        f.ny,
+        f.dr,
+        f.dy,
+        f.y_top,
+        &f.mean,
+        vmin,
+        vmax,
+        "v_r/δ [–]",
+        &FIELD_CONTOURS.map(|c| (c, format!("{c}"))),
+    )
+}
+
 /// Keel-bottom profiles by δ (m).
 type Profiles = Vec<(f64, analysis::BottomProfile)>;
 
@@ -197,11 +237,14 @@ fn fields_at_deltas(
                 }
             }
         }
-        std::fs::write(run.dir().join(format!("field_{tag}.csv")), csv).map_err(err)?;
+        std::fs::write(run.field_csv(fd), csv).map_err(err)?;
         let vmax = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(fd, f64::max);
         let vmin = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
         let map = svg::cell_map(
-            &format!("Downward displacement v_r(r, y) at δ = {} mm", (fd * 1000.0).round()),
+            &format!(
+                "Downward displacement v_r(r, y) at δ = {} mm, lines of v_r/δ",
+                (fd * 1000.0).round()
+            ),
             "r [m] (initial)",
             "y [m] (initial)",
             field.nr,
@@ -213,6 +256,7 @@ fn fields_at_deltas(
             vmin,
             vmax,
             "v_r [m]",
+            &FIELD_CONTOURS.map(|c| (c * fd, format!("{c}δ"))),
         );
         std::fs::write(run.dir().join(format!("field_{tag}.svg")), map).map_err(err)?;
         let prof = analysis::bottom_profile(p0, &p, &bottom, BOTTOM_DR, r_max);

@@ -269,6 +269,95 @@ pub fn displacement_field(
     }
 }
 
+impl Field {
+    /// A field as the analysis writes it (`field_XXXmm.csv`: r_m, y_m, v_r_m, points per
+    /// non-empty bin), on bins `dr` × `dy` from `y_top` down.
+    pub fn from_csv(text: &str, dr: f64, dy: f64, y_top: f64) -> Result<Field, String> {
+        let mut bins = Vec::new();
+        for (i, line) in text.lines().enumerate().skip(1) {
+            let v: Vec<f64> = line
+                .split(',')
+                .map(|x| x.parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("line {}: {e}", i + 1))?;
+            let [r, y, v_r, n] = v[..] else {
+                return Err(format!("line {}: {} columns, not 4", i + 1, v.len()));
+            };
+            bins.push((
+                (r / dr).floor() as usize,
+                ((y_top - y) / dy).floor() as usize,
+                v_r,
+                n as u32,
+            ));
+        }
+        let nr = bins.iter().map(|b| b.0 + 1).max().unwrap_or(0);
+        let ny = bins.iter().map(|b| b.1 + 1).max().unwrap_or(0);
+        let mut f = Field {
+            dr,
+            dy,
+            y_top,
+            nr,
+            ny,
+            mean: vec![f64::NAN; nr * ny],
+            count: vec![0; nr * ny],
+        };
+        for (ir, iy, v_r, n) in bins {
+            f.mean[iy * nr + ir] = v_r;
+            f.count[iy * nr + ir] = n;
+        }
+        Ok(f)
+    }
+}
+
+/// The mean of several runs' fields, each divided by its δ: per bin the mean of v_r/δ over
+/// the runs that have points there, kept where at least half of the runs do (so that the
+/// edge of the mean field is not one rubble's edge); `count` is the number of runs averaged.
+/// The fields must share their bins (dr, dy, y_top).
+pub fn mean_normalised_field(fields: &[(Field, f64)]) -> Result<Field, String> {
+    let Some((first, _)) = fields.first() else {
+        return Err("no fields to average".into());
+    };
+    if let Some((f, _)) = fields
+        .iter()
+        .find(|(f, _)| (f.dr, f.dy, f.y_top) != (first.dr, first.dy, first.y_top))
+    {
+        return Err(format!(
+            "fields on different bins: dr, dy, y_top = {}, {}, {} and {}, {}, {}",
+            first.dr, first.dy, first.y_top, f.dr, f.dy, f.y_top
+        ));
+    }
+    let nr = fields.iter().map(|(f, _)| f.nr).max().unwrap_or(0);
+    let ny = fields.iter().map(|(f, _)| f.ny).max().unwrap_or(0);
+    let mut sum = vec![0.0; nr * ny];
+    let mut count = vec![0u32; nr * ny];
+    for (f, delta) in fields {
+        for iy in 0..f.ny {
+            for ir in 0..f.nr {
+                let v = f.mean[iy * f.nr + ir];
+                if v.is_finite() {
+                    sum[iy * nr + ir] += v / delta;
+                    count[iy * nr + ir] += 1;
+                }
+            }
+        }
+    }
+    let enough = fields.len().div_ceil(2) as u32;
+    let mean = sum
+        .iter()
+        .zip(&count)
+        .map(|(s, &c)| if c >= enough { s / c as f64 } else { f64::NAN })
+        .collect();
+    Ok(Field {
+        dr: first.dr,
+        dy: first.dy,
+        y_top: first.y_top,
+        nr,
+        ny,
+        mean,
+        count,
+    })
+}
+
 /// The keel-bottom points: in each square column (side `cell`) of the initial configuration,
 /// the lowest block vertex. Returns their indices into `p0`.
 pub fn keel_bottom_points(p0: &[[f64; 3]], cell: f64) -> Vec<usize> {
@@ -376,6 +465,54 @@ mod tests {
         // Deterministic pseudo-noise in [−1, 1].
         let x = ((i as f64 * 12.9898).sin() * 43758.5453).fract();
         2.0 * x.abs() - 1.0
+    }
+
+    #[test]
+    fn the_mean_field_is_the_mean_of_v_r_over_delta_where_half_the_runs_have_points() {
+        // Three runs whose displacement grows with δ as v_r = δ (1 − r/2) near the axis: the
+        // mean of v_r/δ is 1 − r/2 in every bin the three share; a bin that only the first
+        // run reaches is left blank, one that two of three reach is kept.
+        let field = |delta: f64, extra: usize| {
+            let p0: Vec<[f64; 3]> = (0..4 + extra).map(|i| [0.25 + 0.5 * i as f64, -0.1, 0.0]).collect();
+            let p: Vec<[f64; 3]> = p0
+                .iter()
+                .map(|a| [a[0], a[1] - delta * (1.0 - a[0] / 2.0), a[2]])
+                .collect();
+            (displacement_field(&p0, &p, 0.5, 0.2, 3.0, 0.0, -1.0), delta)
+        };
+        let runs = [field(0.1, 2), field(0.3, 1), field(0.5, 0)];
+        let mean = mean_normalised_field(&runs).unwrap();
+        for ir in 0..4 {
+            let r = 0.25 + 0.5 * ir as f64;
+            assert!(
+                (mean.mean[ir] - (1.0 - r / 2.0)).abs() < 1e-12,
+                "bin {ir}: {}",
+                mean.mean[ir]
+            );
+            assert_eq!(mean.count[ir], 3);
+        }
+        assert_eq!(mean.count[4], 2);
+        assert!(mean.mean[4].is_finite(), "two of three runs reach bin 4");
+        assert!(mean.mean[5].is_nan(), "one of three runs reaches bin 5");
+        // Read back from the analysis's CSV form, a field is the same.
+        let (f, _) = &runs[0];
+        let mut csv = String::from("r_m,y_m,v_r_m,points\n");
+        for ir in 0..f.nr {
+            if f.count[ir] > 0 {
+                csv.push_str(&format!(
+                    "{},{},{},{}\n",
+                    (ir as f64 + 0.5) * 0.5,
+                    -0.1,
+                    f.mean[ir],
+                    f.count[ir]
+                ));
+            }
+        }
+        let back = Field::from_csv(&csv, 0.5, 0.2, 0.0).unwrap();
+        assert_eq!(back.mean[..back.nr], f.mean[..back.nr]);
+        assert!(mean_normalised_field(&[(back, 0.1), (field(0.1, 0).0, 0.1)]).is_ok());
+        let other_bins = displacement_field(&[[0.1, -0.1, 0.0]], &[[0.1, -0.2, 0.0]], 0.25, 0.2, 1.0, 0.0, -1.0);
+        assert!(mean_normalised_field(&[runs[0].clone(), (other_bins, 0.1)]).is_err());
     }
 
     #[test]

@@ -75,6 +75,12 @@ impl RunFolder {
             .join(format!("poses_delta_{:03}mm.json", (delta_m * 1000.0).round() as u64))
     }
 
+    /// The displacement field v_r(r, y) the analysis wrote for δ = `delta_m`.
+    pub fn field_csv(&self, delta_m: f64) -> PathBuf {
+        self.dir
+            .join(format!("field_{:03}mm.csv", (delta_m * 1000.0).round() as u64))
+    }
+
     /// The keel-bottom profile v_b(r) the analysis wrote for δ = `delta_m`.
     pub fn keel_bottom_csv(&self, delta_m: f64) -> PathBuf {
         self.dir

@@ -554,6 +554,13 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let _ = writeln!(md, "![{tag}]({file})\n");
     }
 
+    let (protocol, runs) = if formed.is_empty() {
+        ("keelsim's default protocol".to_string(), &base)
+    } else {
+        (format!("the rubbles formed at μ = {mu_low}"), &formed)
+    };
+    mean_fields_section(&mut md, root, m, &mus, &protocol, runs)?;
+
     // The runs.
     let _ = writeln!(md, "## The runs\n");
     let _ = writeln!(
@@ -594,7 +601,63 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
 }
 
-/// Steps of a phase against the steps its simulated time needs: a record resumed before wall
+/// The δ (m) of the mean fields: the largest of these at which every run has a field.
+const MEAN_FIELD_DELTAS: [f64; 7] = [0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1];
+
+/// Per μ, the mean of v_r/δ over `runs` (those of `protocol`) at the largest δ all of them
+/// have a field at (`report::mean_field`), as a map with its contours.
+fn mean_fields_section(
+    md: &mut String,
+    root: &Path,
+    m: &Manifest,
+    mus: &[f64],
+    protocol: &str,
+    runs: &[&Finished],
+) -> Result<(), String> {
+    let mut wrote = false;
+    for &mu in mus {
+        let dirs: Vec<&Path> = runs
+            .iter()
+            .filter(|r| r.case.friction == mu)
+            .map(|r| r.case.dir.as_path())
+            .collect();
+        if dirs.len() < 2 {
+            continue;
+        }
+        let Some(delta) = MEAN_FIELD_DELTAS
+            .into_iter()
+            .find(|&d| dirs.iter().all(|dir| RunFolder::new(dir).field_csv(d).exists()))
+        else {
+            continue;
+        };
+        if !wrote {
+            let _ = writeln!(md, "## Mean displacement fields\n");
+            let _ = writeln!(
+                md,
+                "The downward displacement of the block vertices v_r, binned on their initial \
+                 position (r from the axis, y) and divided by δ, averaged over the runs of \
+                 {protocol} at each μ (a bin is kept where at least half of the runs have \
+                 vertices); the white lines are v_r/δ = 0.1, 0.3, 0.5, 0.7, 0.9 of the field \
+                 smoothed over 3 × 3 bins. 1 at the indenter: the rubble moves with it; 0: at \
+                 rest.\n"
+            );
+            wrote = true;
+        }
+        let field = crate::report::mean_field(&dirs, delta)?;
+        let tag = format!("mean_field_{}", super::mu_tag(mu));
+        let file = format!("{}_{tag}.svg", m.name);
+        let title = format!(
+            "Mean v_r/δ at δ = {} mm, μ = {mu}, {} runs",
+            (delta * 1e3).round(),
+            dirs.len()
+        );
+        std::fs::write(root.join(&file), crate::report::mean_field_map(&title, &field)).map_err(|e| e.to_string())?;
+        let _ = writeln!(md, "![{tag}]({file})\n");
+    }
+    Ok(())
+}
+
+/// Steps of a phase against the steps its simulated time needs/// Steps of a phase against the steps its simulated time needs: a record resumed before wall
 /// time was carried across the legs of a run kept only its last leg's steps and wall time.
 /// Returns the fraction recorded (1 for a whole record).
 fn recorded_fraction(steps: u64, simulated_s: f64, dt_s: f64) -> f64 {
