@@ -522,8 +522,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let _ = writeln!(
         md,
         "Wall time of the punch per simulated second, base variant, on this machine (2 cores; \
-         the native engine uses both through rayon, rapier runs serially). Measured by the runs \
-         listed above; cases kept from an earlier run of the command keep their earlier timing.\n"
+         the native engine uses both through rayon, rapier runs serially), as the runs listed \
+         above recorded it: runs made at different times, by different versions of keelsim and \
+         often beside other work, so compare engines by the back-to-back measurement of \
+         `validation/performance.md` instead.\n"
     );
     let _ = writeln!(
         md,
@@ -558,5 +560,50 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         };
         let _ = writeln!(md, "| {} | {} | {} | {} | {} |", r.name, blocks, f2(a), f2(b), ratio);
     }
+    quick_look_section(&mut md, &pairs, &mus);
     crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
+}
+
+/// rapier as the quick-look tier of the speed–accuracy trade: its bias against the native
+/// engine (the F_MAX ratio over the pairs, per μ, with the CI), where its cost is measured,
+/// and when to take it.
+fn quick_look_section(md: &mut String, pairs: &[Pair], mus: &[f64]) {
+    let f: Vec<f64> = pairs.iter().filter_map(|p| p.f_ratio()).collect();
+    if f.is_empty() {
+        return;
+    }
+    let (mean, _, ci) = mean_sd_ci(&f);
+    let per_mu: Vec<String> = mus
+        .iter()
+        .filter_map(|&mu| {
+            let v: Vec<f64> = pairs
+                .iter()
+                .filter(|p| p.mu == mu)
+                .filter_map(|p| p.f_ratio())
+                .collect();
+            (!v.is_empty()).then(|| format!("{:+.1} % at μ = {mu}", 100.0 * (mean_sd_ci(&v).0 - 1.0)))
+        })
+        .collect();
+    let _ = writeln!(
+        md,
+        "
+## rapier as a quick look
+"
+    );
+    let _ = writeln!(
+        md,
+        "Over the {} pairs rapier's F_MAX (and τ_δ0, on the same h_δ0) is {:+.1} % off the \
+         native one [95 % CI {:+.1} … {:+.1} %]: {}. Its cost against the native engine's, \
+         both run back to back on one full-scale rubble by `benches/engines.sh`, is in \
+         `validation/performance.md` (the cost table above mixes runs made by different \
+         versions of keelsim on a machine shared with other work). Take it for a first look at a rubble or a \
+         parameter trend (its trends and rank orders are compared above) and divide its F_MAX by \
+         the mean ratio for an estimate; take the native engine for values that enter Table 2, \
+         where the bias is larger than the 3 % a result may move by its numerics.\n",
+        f.len(),
+        100.0 * (mean - 1.0),
+        100.0 * (mean - ci - 1.0),
+        100.0 * (mean + ci - 1.0),
+        per_mu.join(", ")
+    );
 }
