@@ -19,7 +19,8 @@
 //! - [`analysis`]: the method §4 rules (plateau F_MAX, keel h and h_δ0, porosity, τ_δ0, fields,
 //!   keel bottom, failure angle), pure functions, and the keel of a world ([`analysis::keel`]);
 //! - [`settings`]: what each phase takes (generation, punch, rapier numerics);
-//! - [`scenario`]: TOML scenario files, their validation and the scene they build.
+//! - [`scenario`]: TOML scenario files (their tables in `scenario::file`), their validation
+//!   and the scene they build.
 //!
 //! The experiment
 //! - [`experiment`]: generation, punch, the rapier cross-check model, the phases' shared
