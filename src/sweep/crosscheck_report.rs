@@ -259,54 +259,66 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     }
     let _ = writeln!(
         md,
-        "\nF_MAX as the keel deepens (rubbles ordered by their native h_δ0), and the rubbles ranked \
-         by F_MAX by each engine, for each μ, protocol base:\n"
+        "\nF_MAX as the keel deepens (the rubbles both engines punched at that μ, ordered by the \
+         native run's h_δ0), and the rubbles ranked by F_MAX by each engine, for each μ, \
+         protocol base:\n"
     );
     let _ = writeln!(
         md,
         "| μ | order by h_δ0 | native | rapier | ranked by F_MAX, native | ranked by F_MAX, rapier | same rank order |\n|---|---|---|---|---|---|---|"
     );
-    let mut order: Vec<(f64, &str)> = m
-        .rubbles
-        .iter()
-        .filter_map(|r| {
-            rows.iter()
-                .find(|f| f.case.rubble == r.name && f.case.engine == "native")
-                .or_else(|| rows.iter().find(|f| f.case.rubble == r.name))
-                .map(|f| (f.summary.h_delta0_m, r.name.as_str()))
-        })
-        .collect();
-    order.sort_by(|a, b| a.0.total_cmp(&b.0));
     for &mu in &mus {
-        let forces = |e: &str| -> Option<Vec<f64>> {
-            order
-                .iter()
-                .map(|(_, r)| find(r, e, mu).and_then(|f| f.summary.f_max_n))
-                .collect()
-        };
-        let t = |e: &str| forces(e).map_or("–", |v| trend(&v));
-        let ranked = |e: &str| -> Option<Vec<&str>> {
-            let f = forces(e)?;
+        // The rubbles both engines punched at this μ, ordered by the native run's h_δ0 (that
+        // of the rubble as punched: re-settled at this μ where it re-settled).
+        let mut order: Vec<(f64, &str, f64, f64)> = m
+            .rubbles
+            .iter()
+            .filter_map(|r| {
+                let (n, x) = (find(&r.name, "native", mu)?, find(&r.name, "rapier", mu)?);
+                Some((
+                    n.summary.h_delta0_m,
+                    r.name.as_str(),
+                    n.summary.f_max_n?,
+                    x.summary.f_max_n?,
+                ))
+            })
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let left_out: Vec<&str> = m
+            .rubbles
+            .iter()
+            .map(|r| r.name.as_str())
+            .filter(|r| !order.iter().any(|o| o.1 == *r))
+            .collect();
+        let forces = |e: &str| -> Vec<f64> { order.iter().map(|o| if e == "native" { o.2 } else { o.3 }).collect() };
+        let t = |e: &str| if order.len() < 2 { "–" } else { trend(&forces(e)) };
+        let ranked = |e: &str| -> Vec<&str> {
+            let f = forces(e);
             let mut k: Vec<usize> = (0..f.len()).collect();
             k.sort_by(|&a, &b| f[a].total_cmp(&f[b]));
-            Some(k.iter().map(|&i| order[i].1).collect())
+            k.iter().map(|&i| order[i].1).collect()
         };
         let (rn, rr) = (ranked("native"), ranked("rapier"));
-        let same = match (&rn, &rr) {
-            (Some(a), Some(b)) => {
-                if a == b {
-                    "yes"
-                } else {
-                    "no"
-                }
-            }
-            _ => "–",
+        let same = if order.len() < 2 {
+            "–"
+        } else if rn == rr {
+            "yes"
+        } else {
+            "no"
         };
-        let show = |r: &Option<Vec<&str>>| r.as_ref().map_or("–".into(), |v| v.join(" < "));
-        let names: Vec<String> = order.iter().map(|(h, r)| format!("{r} ({h:.2} m)")).collect();
+        let show = |r: &[&str]| if r.is_empty() { "–".into() } else { r.join(" < ") };
+        let mut names: Vec<String> = order.iter().map(|(h, r, ..)| format!("{r} ({h:.2} m)")).collect();
+        if names.is_empty() {
+            names.push("–".into());
+        }
+        let left = if left_out.is_empty() {
+            String::new()
+        } else {
+            format!(" (not yet run by both: {})", left_out.join(", "))
+        };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {}{left} | {} | {} | {} | {} | {} |",
             mu,
             names.join(" < "),
             t("native"),
