@@ -87,7 +87,7 @@ impl Setup {
                 "the plan generates a rubble, which needs a [rubble] section",
             ));
         }
-        let punch = if generates && matches!(plan, Plan::Generate) {
+        let punch = if matches!(plan, Plan::Generate) {
             None
         } else {
             let p = scenario.punch_settings(name).map_err(named)?;
