@@ -5,7 +5,7 @@
 
 use super::Plan;
 use crate::analysis::keel::KeelScene;
-use crate::dynamics::{Numerics, Physics};
+use crate::dynamics::Numerics;
 use crate::scenario::{LoadError, Scenario, ScenarioError};
 use crate::scene::Boundary;
 use crate::settings::{GenerationSettings, PunchSettings, RapierSettings};
@@ -47,7 +47,6 @@ pub struct Setup {
     pub name: String,
     /// The scenario with the overrides written in (it builds the world).
     pub scenario: Scenario,
-    pub physics: Physics,
     pub numerics: Numerics,
     /// `[rubble]`'s generation settings (also those of a re-settle before the punch).
     pub generation: Option<GenerationSettings>,
@@ -108,7 +107,6 @@ impl Setup {
         Ok(Setup {
             name: name.to_string(),
             scenario,
-            physics,
             numerics,
             generation,
             punch,

@@ -290,15 +290,16 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             .map(|r| r.name.as_str())
             .filter(|r| !order.iter().any(|o| o.1 == *r))
             .collect();
-        let forces = |e: &str| -> Vec<f64> { order.iter().map(|o| if e == "native" { o.2 } else { o.3 }).collect() };
-        let t = |e: &str| if order.len() < 2 { "–" } else { trend(&forces(e)) };
-        let ranked = |e: &str| -> Vec<&str> {
-            let f = forces(e);
+        // F_MAX of each rubble in `order`, by the native engine or by rapier.
+        let forces = |native: bool| -> Vec<f64> { order.iter().map(|o| if native { o.2 } else { o.3 }).collect() };
+        let t = |native: bool| if order.len() < 2 { "–" } else { trend(&forces(native)) };
+        let ranked = |native: bool| -> Vec<&str> {
+            let f = forces(native);
             let mut k: Vec<usize> = (0..f.len()).collect();
             k.sort_by(|&a, &b| f[a].total_cmp(&f[b]));
             k.iter().map(|&i| order[i].1).collect()
         };
-        let (rn, rr) = (ranked("native"), ranked("rapier"));
+        let (rn, rr) = (ranked(true), ranked(false));
         let same = if order.len() < 2 {
             "–"
         } else if rn == rr {
@@ -321,8 +322,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             "| {} | {}{left} | {} | {} | {} | {} | {} |",
             mu,
             names.join(" < "),
-            t("native"),
-            t("rapier"),
+            t(true),
+            t(false),
             show(&rn),
             show(&rr),
             same
@@ -576,6 +577,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
 }
 
+/// How far a result may move by its numerics (relative): the bound of the time-step and
+/// tradeoff studies, beside which rapier's bias is judged.
+const NUMERICS_TOLERANCE: f64 = 0.03;
+
 /// rapier as the quick-look tier of the speed–accuracy trade: its bias against the native
 /// engine (the F_MAX ratio over the pairs, per μ, with the CI), where its cost is measured,
 /// and when to take it.
@@ -596,12 +601,7 @@ fn quick_look_section(md: &mut String, pairs: &[Pair], mus: &[f64]) {
             (!v.is_empty()).then(|| format!("{:+.1} % at μ = {mu}", 100.0 * (mean_sd_ci(&v).0 - 1.0)))
         })
         .collect();
-    let _ = writeln!(
-        md,
-        "
-## rapier as a quick look
-"
-    );
+    let _ = writeln!(md, "\n## rapier as a quick look\n");
     let _ = writeln!(
         md,
         "Over the {} pairs rapier's F_MAX (and τ_δ0, on the same h_δ0) is {:+.1} % off the \
@@ -611,11 +611,17 @@ fn quick_look_section(md: &mut String, pairs: &[Pair], mus: &[f64]) {
          versions of keelsim on a machine shared with other work). Take it for a first look at a rubble or a \
          parameter trend (its trends and rank orders are compared above) and divide its F_MAX by \
          the mean ratio for an estimate; take the native engine for values that enter Table 2, \
-         where the bias is larger than the 3 % a result may move by its numerics.\n",
+         where the bias is {} the {:.0} % a result may move by its numerics.\n",
         f.len(),
         100.0 * (mean - 1.0),
         100.0 * (mean - ci - 1.0),
         100.0 * (mean + ci - 1.0),
-        per_mu.join(", ")
+        per_mu.join(", "),
+        if (mean - 1.0).abs() > NUMERICS_TOLERANCE {
+            "larger than"
+        } else {
+            "within"
+        },
+        100.0 * NUMERICS_TOLERANCE
     );
 }

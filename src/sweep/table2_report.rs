@@ -637,9 +637,9 @@ fn mean_fields_section(
                 "The downward displacement of the block vertices v_r, binned on their initial \
                  position (r from the axis, y) and divided by δ, averaged over the runs of \
                  {protocol} at each μ (a bin is kept where at least half of the runs have \
-                 vertices); the white lines are v_r/δ = 0.1, 0.3, 0.5, 0.7, 0.9 of the field \
-                 smoothed over 3 × 3 bins. 1 at the indenter: the rubble moves with it; 0: at \
-                 rest.\n"
+                 vertices); the white lines are v_r/δ = {} of the field smoothed over 3 × 3 \
+                 bins. 1 at the indenter: the rubble moves with it; 0: at rest.\n",
+                crate::report::FIELD_CONTOURS.map(|c| c.to_string()).join(", ")
             );
             wrote = true;
         }
@@ -657,7 +657,7 @@ fn mean_fields_section(
     Ok(())
 }
 
-/// Steps of a phase against the steps its simulated time needs/// Steps of a phase against the steps its simulated time needs: a record resumed before wall
+/// Steps of a phase against the steps its simulated time needs: a record resumed before wall
 /// time was carried across the legs of a run kept only its last leg's steps and wall time.
 /// Returns the fraction recorded (1 for a whole record).
 fn recorded_fraction(steps: u64, simulated_s: f64, dt_s: f64) -> f64 {
