@@ -30,7 +30,7 @@
 //!
 //! Analysis, reports, ensembles
 //! - [`report`]: the analysis of a run folder (summary.json, CSVs, figures);
-//! - [`stats`]: means, sd, confidence intervals; [`svg`]: the figures;
+//! - [`stats`]: means, sd, confidence intervals; [`figure`]: the figures;
 //! - [`sweep`]: ensembles of runs, their reports, locks and cluster scripts;
 //! - [`extremes`]: stability at the corners of the parameter ranges; [`bench`](mod@bench): `keelsim bench`.
 
@@ -43,6 +43,7 @@ pub mod contact;
 pub mod dynamics;
 pub mod experiment;
 pub mod extremes;
+pub mod figure;
 pub mod geometry;
 pub mod output;
 pub mod progress;
@@ -52,6 +53,5 @@ pub mod scenario;
 pub mod scene;
 pub mod settings;
 pub mod stats;
-pub mod svg;
 pub mod sweep;
 pub mod world;

@@ -8,8 +8,8 @@ use crate::analysis::{self, PlateauRule};
 use crate::checkpoint::SavedState;
 use crate::experiment::punch::PoseSample;
 use crate::experiment::run_folder::RunFolder;
+use crate::figure::{self, Series};
 use crate::scenario::Scenario;
-use crate::svg::{self, Series};
 use crate::world::World;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -161,10 +161,10 @@ pub fn mean_field(dirs: &[&Path], delta_m: f64) -> Result<analysis::Field, Strin
 }
 
 /// The map of a mean field of v_r/δ (`mean_field`) with its contours.
-pub fn mean_field_map(title: &str, f: &analysis::Field) -> String {
+pub fn mean_field_map(title: &str, f: &analysis::Field) -> Result<String, String> {
     let vmax = f.mean.iter().cloned().filter(|v| v.is_finite()).fold(1.0, f64::max);
     let vmin = f.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
-    svg::cell_map(
+    figure::cell_map(
         title,
         "r [m] (initial)",
         "y [m] (initial)",
@@ -217,7 +217,7 @@ fn fields_at_deltas(
         let sample: PoseSample = serde_json::from_str(&t).map_err(err)?;
         std::fs::write(
             run.dir().join(format!("cutaway_{tag}.svg")),
-            cut_away(start, &sample.vertices, scene, fd, "Rubble"),
+            cut_away(start, &sample.vertices, scene, fd, "Rubble")?,
         )
         .map_err(err)?;
         let p = flat(&sample.vertices);
@@ -240,7 +240,7 @@ fn fields_at_deltas(
         std::fs::write(run.field_csv(fd), csv).map_err(err)?;
         let vmax = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(fd, f64::max);
         let vmin = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
-        let map = svg::cell_map(
+        let map = figure::cell_map(
             &format!(
                 "Downward displacement v_r(r, y) at δ = {} mm, lines of v_r/δ",
                 (fd * 1000.0).round()
@@ -257,7 +257,7 @@ fn fields_at_deltas(
             vmax,
             "v_r [m]",
             &FIELD_CONTOURS.map(|c| (c * fd, format!("{c}δ"))),
-        );
+        )?;
         std::fs::write(run.dir().join(format!("field_{tag}.svg")), map).map_err(err)?;
         let prof = analysis::bottom_profile(p0, &p, &bottom, BOTTOM_DR, r_max);
         let mut csv = String::from("r_m,v_b_m,y_bottom_m,points\n");
@@ -336,7 +336,7 @@ fn write_figures(
     let title = format!("Indenter force ({engine} engine), μ = {friction}");
     std::fs::write(
         dir.join("force.svg"),
-        svg::line_plot(&title, "δ [mm]", "F [kN]", &series, true),
+        figure::line_plot(&title, "δ [mm]", "F [kN]", &series, true)?,
     )
     .map_err(err)?;
     let vb: Vec<Series> = profiles
@@ -352,7 +352,7 @@ fn write_figures(
         .collect();
     std::fs::write(
         dir.join("keel_bottom.svg"),
-        svg::line_plot("Keel-bottom displacement v_b(r)", "r [m]", "v_b [mm]", &vb, true),
+        figure::line_plot("Keel-bottom displacement v_b(r)", "r [m]", "v_b [mm]", &vb, true)?,
     )
     .map_err(err)?;
     let fa_pts: Vec<(f64, f64)> = at_delta
@@ -361,7 +361,7 @@ fn write_figures(
         .collect();
     std::fs::write(
         dir.join("failure_angle.svg"),
-        svg::line_plot(
+        figure::line_plot(
             "Failure angle α_t(δ) (v_t = 100 mm)",
             "δ [mm]",
             "α_t [°]",
@@ -378,13 +378,13 @@ fn write_figures(
                 tags: Vec::new(),
             }],
             true,
-        ),
+        )?,
     )
     .map_err(err)?;
     let at_start = crate::experiment::punch::block_vertices(rubble);
     std::fs::write(
         dir.join("side_view.svg"),
-        cut_away(&at_start, &at_start, scene, 0.0, "Rubble as punched"),
+        cut_away(&at_start, &at_start, scene, 0.0, "Rubble as punched")?,
     )
     .map_err(err)?;
     Ok(())
@@ -394,7 +394,13 @@ fn write_figures(
 /// (z < 0) in the rubble as punched (`start`), drawn where they are (`now`) from the farthest
 /// to the nearest, each coloured by the height y₀ of its centroid as punched (as the reference
 /// study shows its snapshots), with the sheet and the indenter at δ = `delta`.
-fn cut_away(start: &[Vec<[f64; 3]>], now: &[Vec<[f64; 3]>], scene: &KeelScene, delta: f64, what: &str) -> String {
+fn cut_away(
+    start: &[Vec<[f64; 3]>],
+    now: &[Vec<[f64; 3]>],
+    scene: &KeelScene,
+    delta: f64,
+    what: &str,
+) -> Result<String, String> {
     let centroid = |v: &[[f64; 3]]| {
         let n = v.len() as f64;
         v.iter()
@@ -410,7 +416,7 @@ fn cut_away(start: &[Vec<[f64; 3]>], now: &[Vec<[f64; 3]>], scene: &KeelScene, d
     behind.sort_by(|a, b| a.0.total_cmp(&b.0));
     let polys: Vec<(Vec<(f64, f64)>, f64)> = behind
         .iter()
-        .map(|&(_, y0, j)| (svg::hull_2d(now[j].iter().map(|p| (p[0], p[1])).collect()), y0))
+        .map(|&(_, y0, j)| (figure::hull_2d(now[j].iter().map(|p| (p[0], p[1])).collect()), y0))
         .collect();
     let (lo, hi) = polys
         .iter()
@@ -439,7 +445,7 @@ fn cut_away(start: &[Vec<[f64; 3]>], now: &[Vec<[f64; 3]>], scene: &KeelScene, d
             2,
         ),
     ];
-    svg::coloured_polygons(
+    figure::coloured_polygons(
         &format!(
             "{what} at δ = {:.0} mm: blocks behind z = 0, seen along −z",
             delta * 1e3

@@ -8,8 +8,8 @@
 
 use super::{percent, punch_simulated_s, Finished, Manifest};
 use crate::experiment::run_folder::RunFolder;
+use crate::figure::{self, Series};
 use crate::stats::{mean_sd_ci, relative_change};
-use crate::svg::{self, Series};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -439,13 +439,13 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             let file = format!("{}_keel_bottom_{}.svg", m.name, r.name);
             std::fs::write(
                 root.join(&file),
-                svg::line_plot(
+                figure::line_plot(
                     &format!("Keel-bottom displacement at δ = {:.0} mm, rubble {}", d * 1e3, r.name),
                     "r [m]",
                     "v_b [mm]",
                     &series,
                     true,
-                ),
+                )?,
             )
             .map_err(|e| e.to_string())?;
             let _ = writeln!(md, "![keel bottom of {}]({file})\n", r.name);
@@ -481,13 +481,13 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let file = format!("{}_force_{}.svg", m.name, r.name);
         std::fs::write(
             root.join(&file),
-            svg::line_plot(
+            figure::line_plot(
                 &format!("Indenter force, rubble {}", r.name),
                 "δ [mm]",
                 "F [kN]",
                 &series,
                 true,
-            ),
+            )?,
         )
         .map_err(|e| e.to_string())?;
         let _ = writeln!(md, "![F(δ) of {}]({file})\n", r.name);

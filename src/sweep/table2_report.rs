@@ -5,8 +5,8 @@
 
 use super::{Finished, Manifest};
 use crate::experiment::run_folder::RunFolder;
+use crate::figure::{self, Series};
 use crate::stats::mean_sd_ci;
-use crate::svg::{self, Series};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -525,10 +525,13 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         }
     }
     let pictures = [
-        ("fmax_h", svg::line_plot(&fmax_title, "h_δ0 [m]", "F [kN]", &fmax, true)),
+        (
+            "fmax_h",
+            figure::line_plot(&fmax_title, "h_δ0 [m]", "F [kN]", &fmax, true),
+        ),
         (
             "tau_h",
-            svg::line_plot(
+            figure::line_plot(
                 "Shear strength against keel thickness",
                 "h_δ0 [m]",
                 "τ_δ0 [kPa]",
@@ -538,7 +541,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         ),
         (
             "tau_porosity",
-            svg::line_plot(
+            figure::line_plot(
                 "Shear strength against porosity",
                 "η [–]",
                 "τ_δ0 [kPa]",
@@ -550,7 +553,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let _ = writeln!(md, "## Pictures\n");
     for (tag, svg) in pictures {
         let file = format!("{}_{tag}.svg", m.name);
-        std::fs::write(root.join(&file), svg).map_err(|e| e.to_string())?;
+        std::fs::write(root.join(&file), svg?).map_err(|e| e.to_string())?;
         let _ = writeln!(md, "![{tag}]({file})\n");
     }
 
@@ -651,7 +654,7 @@ fn mean_fields_section(
             (delta * 1e3).round(),
             dirs.len()
         );
-        std::fs::write(root.join(&file), crate::report::mean_field_map(&title, &field)).map_err(|e| e.to_string())?;
+        std::fs::write(root.join(&file), crate::report::mean_field_map(&title, &field)?).map_err(|e| e.to_string())?;
         let _ = writeln!(md, "![{tag}]({file})\n");
     }
     Ok(())

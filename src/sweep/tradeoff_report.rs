@@ -4,8 +4,8 @@
 //! from the measurements by a stated rule. Every number is read from the run folders.
 
 use super::{percent, punch_simulated_s, Finished, Manifest};
+use crate::figure::{self, Series};
 use crate::stats::relative_change;
-use crate::svg::{self, Series};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -206,7 +206,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let file = format!("{}_cost.svg", m.name);
     std::fs::write(
         root.join(&file),
-        svg::line_plot_log_y(
+        figure::line_plot_log_y(
             "Error of τ_δ0 against cost",
             if by_work {
                 "face–element clippings per simulated s"
@@ -215,7 +215,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             },
             "|τ_δ0 error| [%]",
             &series,
-        ),
+        )?,
     )
     .map_err(|e| e.to_string())?;
     let _ = writeln!(md, "![error against cost]({file})");
