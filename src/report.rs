@@ -184,13 +184,75 @@ pub fn mean_field_map(title: &str, f: &analysis::Field) -> Result<String, String
 /// Keel-bottom profiles by δ (m).
 type Profiles = Vec<(f64, analysis::BottomProfile)>;
 
+/// The map of the displacement field v_r(r, y) at δ = `fd`, with the lines of v_r/δ.
+fn field_map(fd: f64, field: &analysis::Field) -> Result<String, String> {
+    let vmax = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(fd, f64::max);
+    let vmin = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
+    figure::cell_map(
+        &format!(
+            "Downward displacement v_r(r, y) at δ = {} mm, lines of v_r/δ",
+            (fd * 1000.0).round()
+        ),
+        "r [m] (initial)",
+        "y [m] (initial)",
+        field.nr,
+        field.ny,
+        field.dr,
+        field.dy,
+        field.y_top,
+        &field.mean,
+        vmin,
+        vmax,
+        "v_r [m]",
+        &FIELD_CONTOURS.map(|c| (c * fd, format!("{c}δ"))),
+    )
+}
+
+/// A row of `failure_angle.csv`: δ, α_t, the crossing point and the compaction (blank where
+/// the rule found none).
+fn failure_angle_row(a: &AtDelta) -> String {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+    format!(
+        "{},{},{},{},{}\n",
+        a.delta_m,
+        opt(a.failure_angle_deg),
+        opt(a.failure_point_r_m),
+        opt(a.failure_point_y_m),
+        opt(a.compaction)
+    )
+}
+
+/// A keel-bottom profile as `fields_at_deltas` wrote it (`keel_bottom_XXXmm.csv`); None if
+/// the file is missing or not in that form.
+fn read_bottom_profile(path: &Path) -> Option<analysis::BottomProfile> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut prof = analysis::BottomProfile {
+        r: vec![],
+        v_b: vec![],
+        y0: vec![],
+        count: vec![],
+    };
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let [r, v_b, y0, count] = f[..] else { return None };
+        prof.r.push(r.parse().ok()?);
+        prof.v_b.push(v_b.parse().ok()?);
+        prof.y0.push(y0.parse().ok()?);
+        prof.count.push(count.parse().ok()?);
+    }
+    Some(prof)
+}
+
 /// At each field δ whose poses the punch saved: the displacement field v_r(r, y)
 /// (`field_XXXmm.csv` and `.svg`), the keel-bottom profile v_b(r) (`keel_bottom_XXXmm.csv`),
 /// the failure angle α_t and the compaction (`failure_angle.csv`), all against the rubble's
 /// vertices `p0` as punched (`start`, block by block), and the cut-away view
-/// (`cutaway_XXXmm.svg`). Returns the values at each δ and the profiles.
+/// (`cutaway_XXXmm.svg`). At a δ whose poses are missing (a folder stored without them),
+/// the values of the `earlier` analysis are kept. Returns the values at each δ and the
+/// profiles.
 fn fields_at_deltas(
     run: &RunFolder,
+    earlier: &[AtDelta],
     start: &[Vec<[f64; 3]>],
     p0: &[[f64; 3]],
     field_deltas: &[f64],
@@ -207,11 +269,32 @@ fn fields_at_deltas(
     for &fd in field_deltas {
         let tag = format!("{:03}mm", (fd * 1000.0).round() as u64);
         let Ok(t) = std::fs::read_to_string(run.poses(fd)) else {
+            // Without the poses nothing at this δ can be computed again: keep what an earlier
+            // analysis found (its summary.json entry and keel-bottom CSV), so that rewriting
+            // the report of a folder stored without its poses loses nothing.
+            let kept = earlier.iter().find(|a| a.delta_m == fd);
             eprintln!(
-                "keelsim: warning: {} is missing: the fields, keel bottom and failure angle at δ = {} mm are left out",
+                "keelsim: warning: {} is missing: {} at δ = {} mm",
                 run.poses(fd).display(),
+                if kept.is_some() {
+                    "α_t and the compaction are kept from the earlier summary.json, v_b and v_r redrawn from their CSVs where present"
+                } else {
+                    "the fields, keel bottom and failure angle are left out"
+                },
                 (fd * 1000.0).round()
             );
+            if let Ok(csv) = std::fs::read_to_string(run.field_csv(fd)) {
+                let field = analysis::Field::from_csv(&csv, FIELD_DR, FIELD_DY, sheet_y)
+                    .map_err(|e| format!("{}: {e}", run.field_csv(fd).display()))?;
+                std::fs::write(run.dir().join(format!("field_{tag}.svg")), field_map(fd, &field)?).map_err(err)?;
+            }
+            if let Some(a) = kept {
+                fa_csv.push_str(&failure_angle_row(a));
+                at_delta.push(a.clone());
+                if let Some(prof) = read_bottom_profile(&run.keel_bottom_csv(fd)) {
+                    profiles.push((fd, prof));
+                }
+            }
             continue;
         };
         let sample: PoseSample = serde_json::from_str(&t).map_err(err)?;
@@ -238,26 +321,7 @@ fn fields_at_deltas(
             }
         }
         std::fs::write(run.field_csv(fd), csv).map_err(err)?;
-        let vmax = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(fd, f64::max);
-        let vmin = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
-        let map = figure::cell_map(
-            &format!(
-                "Downward displacement v_r(r, y) at δ = {} mm, lines of v_r/δ",
-                (fd * 1000.0).round()
-            ),
-            "r [m] (initial)",
-            "y [m] (initial)",
-            field.nr,
-            field.ny,
-            field.dr,
-            field.dy,
-            sheet_y,
-            &field.mean,
-            vmin,
-            vmax,
-            "v_r [m]",
-            &FIELD_CONTOURS.map(|c| (c * fd, format!("{c}δ"))),
-        )?;
+        let map = field_map(fd, &field)?;
         std::fs::write(run.dir().join(format!("field_{tag}.svg")), map).map_err(err)?;
         let prof = analysis::bottom_profile(p0, &p, &bottom, BOTTOM_DR, r_max);
         let mut csv = String::from("r_m,v_b_m,y_bottom_m,points\n");
@@ -270,22 +334,15 @@ fn fields_at_deltas(
         std::fs::write(run.keel_bottom_csv(fd), csv).map_err(err)?;
         let fa = analysis::failure_angle(&prof, d, FAILURE_THRESHOLD);
         let comp = analysis::compaction(p0, &p, &bottom, d, sample.delta, h_delta0);
-        let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
-        fa_csv.push_str(&format!(
-            "{},{},{},{},{}\n",
-            fd,
-            opt(fa.map(|f| f.0.to_degrees())),
-            opt(fa.map(|f| f.1)),
-            opt(fa.map(|f| f.2)),
-            opt(comp)
-        ));
-        at_delta.push(AtDelta {
+        let a = AtDelta {
             delta_m: fd,
             compaction: comp,
             failure_angle_deg: fa.map(|f| f.0.to_degrees()),
             failure_point_r_m: fa.map(|f| f.1),
             failure_point_y_m: fa.map(|f| f.2),
-        });
+        };
+        fa_csv.push_str(&failure_angle_row(&a));
+        at_delta.push(a);
         profiles.push((fd, prof));
     }
     std::fs::write(run.dir().join("failure_angle.csv"), fa_csv).map_err(err)?;
@@ -518,7 +575,19 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
     // Fields and profiles at the chosen δ, then the pictures.
     let start = crate::experiment::punch::block_vertices(&rubble);
     let p0 = flat(&start);
-    let (at_delta, profiles) = fields_at_deltas(&run, &start, &p0, &punch.field_deltas, &scene, keel.h_delta0_m)?;
+    let earlier: Vec<AtDelta> = std::fs::read_to_string(run.summary())
+        .ok()
+        .and_then(|t| serde_json::from_str::<Summary>(&t).ok())
+        .map_or(Vec::new(), |s| s.at_delta);
+    let (at_delta, profiles) = fields_at_deltas(
+        &run,
+        &earlier,
+        &start,
+        &p0,
+        &punch.field_deltas,
+        &scene,
+        keel.h_delta0_m,
+    )?;
     let engine = record.engine.as_deref().unwrap_or("native");
     let friction = record.punch.as_ref().map_or(f64::NAN, |p| p.friction);
     write_figures(

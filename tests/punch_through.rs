@@ -87,6 +87,30 @@ fn tiny_punch_through_runs_end_to_end_and_reports_every_quantity() {
     ] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
+    // A folder stored without its poses (as the sweeps commit their small cases) rewrites
+    // its report without losing what was found at each field δ.
+    let keel_bottom = std::fs::read_to_string(dir.join("keel_bottom.svg")).unwrap();
+    let failure_csv = std::fs::read_to_string(dir.join("failure_angle.csv")).unwrap();
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let path = e.unwrap().path();
+        if path.file_name().unwrap().to_string_lossy().starts_with("poses_delta_") {
+            std::fs::remove_file(path).unwrap();
+        }
+    }
+    let again = keelsim::report::analyse(&dir).unwrap();
+    assert_eq!(
+        serde_json::to_string(&again.at_delta).unwrap(),
+        serde_json::to_string(&s.at_delta).unwrap()
+    );
+    assert!(!again.at_delta.is_empty());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("failure_angle.csv")).unwrap(),
+        failure_csv
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("keel_bottom.svg")).unwrap(),
+        keel_bottom
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
