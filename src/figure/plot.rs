@@ -22,7 +22,8 @@ pub struct Series {
 }
 
 /// A line plot of several series. Axis ranges cover all points (y from 0 when `y_from_zero`);
-/// a plot with markers pads x too, so that no marker sits on the frame.
+/// a plot with markers pads x too, and y below 0 where a marker would sit on the axis, so
+/// that no marker is cut by the frame.
 pub fn line_plot(
     title: &str,
     xlabel: &str,
@@ -106,7 +107,11 @@ fn plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], y_axis: YAxi
         YAxis::FromZero => {
             let (y0, y1) = (y0.min(0.0), y1.max(0.0));
             let pad = 0.05 * (y1 - y0);
-            (y0 - if y0 == 0.0 { 0.0 } else { pad }, y1 + pad)
+            // A line may start on the axis; a marker within the pad of it would be cut by it.
+            let marker_on_axis = series.iter().zip(&glyphs).any(|(s, g)| {
+                matches!(g, Glyph::Marker { .. }) && s.points.iter().filter(shown).any(|p| p.1 - y0 < pad)
+            });
+            (y0 - if y0 == 0.0 && !marker_on_axis { 0.0 } else { pad }, y1 + pad)
         }
         YAxis::Fit => {
             let pad = 0.05 * (y1 - y0);
