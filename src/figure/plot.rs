@@ -288,6 +288,27 @@ mod tests {
         );
     }
 
+    /// A marker at y = 0 of a plot from zero stays above the x axis, whole.
+    #[test]
+    fn a_marker_at_zero_is_not_cut_by_the_axis() {
+        let s = line_plot(
+            "α",
+            "δ",
+            "α",
+            &[series("α", vec![(1.0, 0.0), (2.0, 3.0)], false, true)],
+            true,
+        )
+        .unwrap();
+        let lowest = s
+            .split("<circle cx=\"")
+            .skip(1)
+            .filter_map(|c| c.split("cy=\"").nth(1)?.split('"').next()?.parse::<i32>().ok())
+            .max()
+            .unwrap();
+        let axis = (super::super::H - super::super::MARGIN - super::super::X_LABEL_AREA) as i32;
+        assert!(lowest + MARKER_RADIUS < axis, "marker at {lowest}, axis at {axis}: {s}");
+    }
+
     /// On a log scale the y ticks are powers of ten, a point at y ≤ 0 is left out (with its
     /// tag), and each shown marker carries its tag; a plot with nothing to show says so.
     #[test]
