@@ -162,7 +162,24 @@ pub fn mean_field(dirs: &[&Path], delta_m: f64) -> Result<analysis::Field, Strin
 
 /// The map of a mean field of v_r/δ (`mean_field`) with its contours.
 pub fn mean_field_map(title: &str, f: &analysis::Field) -> Result<String, String> {
-    let vmax = f.mean.iter().cloned().filter(|v| v.is_finite()).fold(1.0, f64::max);
+    displacement_map(title, f, 1.0, "v_r/δ [–]", &FIELD_CONTOURS.map(|c| (c, format!("{c}"))))
+}
+
+/// A displacement field on its (r, y) bins with its contour lines, coloured from 0 (or the
+/// field's smallest value, if negative) to the largest of `floor_max` and the field's largest.
+fn displacement_map(
+    title: &str,
+    f: &analysis::Field,
+    floor_max: f64,
+    unit: &str,
+    contours: &[(f64, String)],
+) -> Result<String, String> {
+    let vmax = f
+        .mean
+        .iter()
+        .cloned()
+        .filter(|v| v.is_finite())
+        .fold(floor_max, f64::max);
     let vmin = f.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
     figure::cell_map(
         title,
@@ -176,8 +193,8 @@ pub fn mean_field_map(title: &str, f: &analysis::Field) -> Result<String, String
         &f.mean,
         vmin,
         vmax,
-        "v_r/δ [–]",
-        &FIELD_CONTOURS.map(|c| (c, format!("{c}"))),
+        unit,
+        contours,
     )
 }
 
@@ -186,23 +203,13 @@ type Profiles = Vec<(f64, analysis::BottomProfile)>;
 
 /// The map of the displacement field v_r(r, y) at δ = `fd`, with the lines of v_r/δ.
 fn field_map(fd: f64, field: &analysis::Field) -> Result<String, String> {
-    let vmax = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(fd, f64::max);
-    let vmin = field.mean.iter().cloned().filter(|v| v.is_finite()).fold(0.0, f64::min);
-    figure::cell_map(
+    displacement_map(
         &format!(
             "Downward displacement v_r(r, y) at δ = {} mm, lines of v_r/δ",
             (fd * 1000.0).round()
         ),
-        "r [m] (initial)",
-        "y [m] (initial)",
-        field.nr,
-        field.ny,
-        field.dr,
-        field.dy,
-        field.y_top,
-        &field.mean,
-        vmin,
-        vmax,
+        field,
+        fd,
         "v_r [m]",
         &FIELD_CONTOURS.map(|c| (c * fd, format!("{c}δ"))),
     )
@@ -220,27 +227,6 @@ fn failure_angle_row(a: &AtDelta) -> String {
         opt(a.failure_point_y_m),
         opt(a.compaction)
     )
-}
-
-/// A keel-bottom profile as `fields_at_deltas` wrote it (`keel_bottom_XXXmm.csv`); None if
-/// the file is missing or not in that form.
-fn read_bottom_profile(path: &Path) -> Option<analysis::BottomProfile> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let mut prof = analysis::BottomProfile {
-        r: vec![],
-        v_b: vec![],
-        y0: vec![],
-        count: vec![],
-    };
-    for line in text.lines().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        let [r, v_b, y0, count] = f[..] else { return None };
-        prof.r.push(r.parse().ok()?);
-        prof.v_b.push(v_b.parse().ok()?);
-        prof.y0.push(y0.parse().ok()?);
-        prof.count.push(count.parse().ok()?);
-    }
-    Some(prof)
 }
 
 /// At each field δ whose poses the punch saved: the displacement field v_r(r, y)
@@ -291,7 +277,8 @@ fn fields_at_deltas(
             if let Some(a) = kept {
                 fa_csv.push_str(&failure_angle_row(a));
                 at_delta.push(a.clone());
-                if let Some(prof) = read_bottom_profile(&run.keel_bottom_csv(fd)) {
+                let csv = std::fs::read_to_string(run.keel_bottom_csv(fd)).ok();
+                if let Some(prof) = csv.as_deref().and_then(analysis::BottomProfile::from_csv) {
                     profiles.push((fd, prof));
                 }
             }
@@ -324,14 +311,7 @@ fn fields_at_deltas(
         let map = field_map(fd, &field)?;
         std::fs::write(run.dir().join(format!("field_{tag}.svg")), map).map_err(err)?;
         let prof = analysis::bottom_profile(p0, &p, &bottom, BOTTOM_DR, r_max);
-        let mut csv = String::from("r_m,v_b_m,y_bottom_m,points\n");
-        for k in 0..prof.r.len() {
-            csv.push_str(&format!(
-                "{},{},{},{}\n",
-                prof.r[k], prof.v_b[k], prof.y0[k], prof.count[k]
-            ));
-        }
-        std::fs::write(run.keel_bottom_csv(fd), csv).map_err(err)?;
+        std::fs::write(run.keel_bottom_csv(fd), prof.to_csv()).map_err(err)?;
         let fa = analysis::failure_angle(&prof, d, FAILURE_THRESHOLD);
         let comp = analysis::compaction(p0, &p, &bottom, d, sample.delta, h_delta0);
         let a = AtDelta {

@@ -382,6 +382,42 @@ pub struct BottomProfile {
     pub count: Vec<u32>,
 }
 
+impl BottomProfile {
+    /// Header of the CSV form (`keel_bottom_XXXmm.csv`): one row per non-empty bin.
+    const CSV_HEADER: &'static str = "r_m,v_b_m,y_bottom_m,points";
+
+    /// The profile as the analysis writes it: r (m), v_b (m), mean initial y (m), points.
+    pub fn to_csv(&self) -> String {
+        let mut csv = format!("{}\n", Self::CSV_HEADER);
+        for k in 0..self.r.len() {
+            csv.push_str(&format!(
+                "{},{},{},{}\n",
+                self.r[k], self.v_b[k], self.y0[k], self.count[k]
+            ));
+        }
+        csv
+    }
+
+    /// A profile read back from [`BottomProfile::to_csv`]'s form; None if a row is not in it.
+    pub fn from_csv(text: &str) -> Option<BottomProfile> {
+        let mut prof = BottomProfile {
+            r: vec![],
+            v_b: vec![],
+            y0: vec![],
+            count: vec![],
+        };
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split(',').collect();
+            let [r, v_b, y0, count] = f[..] else { return None };
+            prof.r.push(r.parse().ok()?);
+            prof.v_b.push(v_b.parse().ok()?);
+            prof.y0.push(y0.parse().ok()?);
+            prof.count.push(count.parse().ok()?);
+        }
+        Some(prof)
+    }
+}
+
 pub fn bottom_profile(p0: &[[f64; 3]], p: &[[f64; 3]], bottom: &[usize], dr: f64, r_max: f64) -> BottomProfile {
     let n = (r_max / dr).ceil().max(1.0) as usize;
     let (mut v, mut y, mut c) = (vec![0.0; n], vec![0.0; n], vec![0u32; n]);

@@ -70,15 +70,12 @@ fn ratio_stats(v: &[f64]) -> String {
 /// The keel bottom's downward displacement (r in m, v_b in mm) at δ = `delta_m` of a run (its
 /// `keel_bottom_<mm>mm.csv`).
 fn read_keel_bottom(dir: &Path, delta_m: f64) -> Vec<(f64, f64)> {
-    let Ok(mut r) = csv::Reader::from_path(RunFolder::new(dir).keel_bottom_csv(delta_m)) else {
-        return Vec::new();
-    };
-    r.records()
-        .filter_map(|rec| {
-            let rec = rec.ok()?;
-            Some((rec[0].parse().ok()?, rec[1].parse::<f64>().ok()? * 1e3))
+    std::fs::read_to_string(RunFolder::new(dir).keel_bottom_csv(delta_m))
+        .ok()
+        .and_then(|t| crate::analysis::BottomProfile::from_csv(&t))
+        .map_or(Vec::new(), |p| {
+            p.r.into_iter().zip(p.v_b.iter().map(|v| v * 1e3)).collect()
         })
-        .collect()
 }
 
 /// One rubble, protocol (a variant both engines ran) and μ, punched by both engines.
