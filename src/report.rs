@@ -113,7 +113,8 @@ fn err(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 
-fn read_force(dir: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
+/// The force record of run folder `dir`: δ (m) and the indenter force F (N), row by row.
+pub fn read_force(dir: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
     let path = RunFolder::new(dir).force_csv();
     let mut rdr = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let (mut d, mut f) = (Vec::new(), Vec::new());

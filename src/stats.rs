@@ -1,5 +1,5 @@
 //! The statistics of the reports: means, sample standard deviations, Student-t confidence
-//! intervals of a mean, ranges, relative changes and medians. The t quantiles are a table
+//! intervals of a mean, ranges, relative changes, medians and least-squares lines. The t quantiles are a table
 //! (to three decimals, as the reports print them) rather than a statistics crate: the
 //! reports need one quantile of a few small samples.
 
@@ -59,6 +59,42 @@ pub fn median(v: &mut [f64]) -> f64 {
     }
 }
 
+/// A least-squares line y = intercept + slope · x and its coefficient of determination.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearFit {
+    pub slope: f64,
+    pub intercept: f64,
+    /// R² = 1 − SS_res / SS_tot (1 for points on the line; NaN if every y is equal).
+    pub r2: f64,
+    pub n: usize,
+}
+
+/// The least-squares line through `points` (x, y); None for fewer than two points or when
+/// every x is equal.
+pub fn linear_fit(points: &[(f64, f64)]) -> Option<LinearFit> {
+    let n = points.len();
+    if n < 2 {
+        return None;
+    }
+    let mx = points.iter().map(|p| p.0).sum::<f64>() / n as f64;
+    let my = points.iter().map(|p| p.1).sum::<f64>() / n as f64;
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let syy: f64 = points.iter().map(|p| (p.1 - my).powi(2)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let slope = sxy / sxx;
+    let intercept = my - slope * mx;
+    let ss_res: f64 = points.iter().map(|p| (p.1 - intercept - slope * p.0).powi(2)).sum();
+    Some(LinearFit {
+        slope,
+        intercept,
+        r2: if syy > 0.0 { 1.0 - ss_res / syy } else { f64::NAN },
+        n,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,5 +119,19 @@ mod tests {
         assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
         assert!(median(&mut []).is_nan());
+    }
+
+    #[test]
+    fn least_squares_line_of_known_points() {
+        // On the line y = 2 − 3x: exact, R² = 1.
+        let on: Vec<(f64, f64)> = (0..5).map(|i| (i as f64, 2.0 - 3.0 * i as f64)).collect();
+        let f = linear_fit(&on).unwrap();
+        assert!((f.slope + 3.0).abs() < 1e-12 && (f.intercept - 2.0).abs() < 1e-12 && (f.r2 - 1.0).abs() < 1e-12);
+        // (0,0), (1,1), (2,1), (3,2): slope 0.6, intercept 0.1, SS_res 0.2 of SS_tot 2.0.
+        let f = linear_fit(&[(0.0, 0.0), (1.0, 1.0), (2.0, 1.0), (3.0, 2.0)]).unwrap();
+        assert!((f.slope - 0.6).abs() < 1e-12 && (f.intercept - 0.1).abs() < 1e-12);
+        assert!((f.r2 - 0.9).abs() < 1e-12 && f.n == 4);
+        assert!(linear_fit(&[(1.0, 0.0), (1.0, 2.0)]).is_none());
+        assert!(linear_fit(&[(1.0, 0.0)]).is_none());
     }
 }

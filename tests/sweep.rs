@@ -679,3 +679,86 @@ fn a_sweep_with_a_failed_case_fails_naming_it_and_keeps_the_rest() {
     assert!(table.lines().nth(1).unwrap().starts_with("a,native,base,"), "{table}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The study's report path on a reduced study (`tests/data/study.toml`): Table 2 over three
+/// tiny rubbles with the paired rise, the fits, the deformation set (the two rubbles punched
+/// farthest), the penalty study, F_MAX of every run over the common travel, homogeneous
+/// rubbles marked; `--report-only` rewrites it byte for byte.
+#[test]
+fn study_sweep_reports_the_whole_study_on_tiny_rubbles() {
+    let (dir, manifest) = sweep_folder("study", include_str!("data/study.toml"));
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 2, &[]).unwrap();
+    assert_eq!(done.len(), 9);
+    let md = std::fs::read_to_string(dir.join("study.md")).unwrap();
+    assert!(md.contains("δ ≤ 20 mm"), "{md}");
+    // Rubble c formed of equal blocks, as formed at μ = 0.1 (no re-settle at any μ).
+    let c_row = md
+        .lines()
+        .find(|l| l.starts_with("| c | "))
+        .unwrap_or_else(|| panic!("{md}"));
+    assert!(c_row.contains("| equal | as formed at μ 0.1 | 7 |"), "{c_row}");
+    assert!(md.contains("| b | ") && md.contains("| 6 | 0.1 |"), "{md}");
+    // Table 2: three runs at 0.1 and 0.3, one at 0.6; the paired rises over 3 and 1 rubbles.
+    for row in ["| 0.1 | 3 |", "| 0.3 | 3 |", "| 0.6 | 1 |"] {
+        assert!(md.contains(row), "{row}: {md}");
+    }
+    assert!(md.contains("| 0.1 → 0.3 | ") && md.contains("3 values)"), "{md}");
+    assert!(md.contains("| 0.3 → 0.6 | ") && md.contains("(1 value)"), "{md}");
+    assert!(md.contains("mixed rubbles only, μ = 0.1: τ_δ0 = "), "{md}");
+    // F_MAX over the common travel: c ends there and keeps its own; a's is its plateau rule
+    // over δ ≤ 20 mm of its 30 mm record.
+    let cols = |rubble: &str, mu: &str| -> Vec<String> {
+        let row = md
+            .lines()
+            .find(|l| l.starts_with(&format!("| {rubble} | base | {mu} | ")))
+            .unwrap_or_else(|| panic!("{rubble} {mu}: {md}"));
+        row.split('|').map(|c| c.trim().to_string()).collect()
+    };
+    let c = cols("c", "0.3");
+    assert_eq!((c[6].as_str(), &c[10]), ("20", &c[13]));
+    let a = cols("a", "0.1");
+    assert_eq!(a[6], "30");
+    let run_a = done
+        .iter()
+        .find(|f| f.case.rubble == "a" && f.case.variant == "base" && f.case.friction == 0.1)
+        .unwrap();
+    let (d, f) = keelsim::report::read_force(&run_a.case.dir).unwrap();
+    let k = d.iter().take_while(|&&x| x <= 0.02 + 1e-9).count();
+    assert!(k < d.len());
+    let p = keelsim::analysis::plateau(&d[..k], &f[..k], &run_a.summary.plateau_rule).unwrap();
+    assert_eq!(a[10], format!("{:.3}", p.f_max / 1e3));
+    assert_eq!(a[13], format!("{:.3}", run_a.summary.f_max_n.unwrap() / 1e3));
+    // The deformation set: a and b, at both μ, with their pictures.
+    assert!(
+        md.contains("## Deformation to δ = 30 mm") && md.contains("(a, b)"),
+        "{md}"
+    );
+    assert!(md.contains("| a | 0.3 | "), "{md}");
+    // The penalty study: a and b at s = 1e6 beside their base runs.
+    let penalty = md.split("## Penalty study").nth(1).unwrap_or_else(|| panic!("{md}"));
+    assert!(
+        penalty.contains("| a | 0.3 | 1e-4, ") || penalty.contains("| a | 0.3 | 2e-4, "),
+        "{penalty}"
+    );
+    assert!(
+        penalty.contains("τ_δ0 from s = 1e6 to 1e7: ") && penalty.contains("2 values)"),
+        "{penalty}"
+    );
+    for svg in [
+        "study_fmax_h.svg",
+        "study_tau_h.svg",
+        "study_tau_porosity.svg",
+        "study_keel_bottom_mu0p10.svg",
+        "study_keel_bottom_mu0p30.svg",
+        "study_compaction.svg",
+        "study_failure_angle.svg",
+    ] {
+        assert!(dir.join(svg).exists(), "{svg}");
+    }
+    let tau_h = std::fs::read_to_string(dir.join("study_tau_h.svg")).unwrap();
+    assert!(tau_h.contains("homogeneous"), "the equal-block rubble is not marked");
+    // The report alone, again: byte for byte.
+    keelsim::sweep::run(&manifest, &Control::default(), false, 1, &[]).unwrap();
+    assert_eq!(std::fs::read_to_string(dir.join("study.md")).unwrap(), md);
+    let _ = std::fs::remove_dir_all(&dir);
+}

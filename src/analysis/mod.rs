@@ -85,6 +85,16 @@ pub fn plateau(d: &[f64], f: &[f64], rule: &PlateauRule) -> Option<Plateau> {
     })
 }
 
+/// The first δ at which the force, smoothed as the plateau rule smooths it (`rule.window`),
+/// reaches `level` (N): where F first reaches F_MAX. None if it never does.
+pub fn delta_at_level(d: &[f64], f: &[f64], rule: &PlateauRule, level: f64) -> Option<f64> {
+    if d.is_empty() || d.len() != f.len() {
+        return None;
+    }
+    let s = moving_average(d, f, rule.window);
+    s.iter().position(|&x| x >= level).map(|i| d[i])
+}
+
 /// Shear strength on a cylindrical failure surface, τ_δ0 = F_MAX / (π d h_δ0) (Pa).
 pub fn tau_delta0(f_max: f64, indenter_diameter: f64, h_delta0: f64) -> f64 {
     f_max / (PI * indenter_diameter * h_delta0)
@@ -567,6 +577,21 @@ mod tests {
         // plateau is 2–10 % low over ~10 % of its length).
         assert!((0.04..0.09).contains(&p.start), "{p:?}");
         assert!((p.f_max - 1e5).abs() < 0.01 * 1e5, "{p:?}");
+    }
+
+    #[test]
+    fn a_saturating_curve_first_reaches_its_plateau_level_where_it_crosses_it() {
+        // F = F0 (1 − e^(−δ/λ)), λ = 30 mm: F_MAX lies below F0, so the curve crosses it once;
+        // the smoothing (25 mm) moves the crossing by less than the record interval here.
+        let (f0, lambda) = (1e5, 0.03);
+        let d: Vec<f64> = (1..=500).map(|i| i as f64 * 1e-3).collect();
+        let f: Vec<f64> = d.iter().map(|x| f0 * (1.0 - (-x / lambda).exp())).collect();
+        let rule = PlateauRule::default();
+        let p = plateau(&d, &f, &rule).unwrap();
+        let at = delta_at_level(&d, &f, &rule, p.f_max).unwrap();
+        let exact = -lambda * (1.0 - p.f_max / f0).ln();
+        assert!((at - exact).abs() <= 2e-3, "{at} against {exact}");
+        assert_eq!(delta_at_level(&d, &f, &rule, 2.0 * f0), None);
     }
 
     #[test]

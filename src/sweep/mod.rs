@@ -8,9 +8,10 @@
 //! A manifest (TOML, paths relative to it):
 //! ```toml
 //! name = "crosscheck"
-//! report = "crosscheck"          # "crosscheck", "table2", "tradeoff", "sensitivity" (changes
-//!                                 # against variant "base"), "rubbles" (generations only, no
-//!                                 # punch: frictions may be empty), or "none"
+//! report = "crosscheck"          # "crosscheck", "table2", "study" (the reference's whole
+//!                                 # study), "tradeoff", "sensitivity" (changes against variant
+//!                                 # "base"), "rubbles" (generations only, no punch: frictions
+//!                                 # may be empty), or "none"
 //! reference_variant = "dt_half"   # tradeoff only: the variant errors are measured against
 //! frictions = [0.1, 0.3, 0.6]
 //! engines = ["native", "rapier"]
@@ -21,6 +22,7 @@
 //! rubble = "quick_case/rubble.json"      # optional: punch this saved rubble instead of generating
 //! overrides = { rubble = { seed = 2 } }   # optional: scenario keys replaced for this rubble
 //! existing_runs = { "0.3" = "runs/x" }    # optional: a native punch of this rubble already run
+//! frictions = [0.1, 0.3, 0.6]             # optional: this rubble's μ (default: the manifest's)
 //! reference_variant = "base"              # tradeoff only, optional: this rubble's own reference
 //!
 //! [[variants]]                            # optional; without any, one variant "base"
@@ -42,6 +44,7 @@ pub mod lock;
 pub mod rubbles_report;
 pub mod sensitivity_report;
 pub mod slurm;
+pub mod study_report;
 pub mod table2_report;
 pub mod tradeoff_report;
 
@@ -74,7 +77,15 @@ pub struct Manifest {
 }
 
 /// The reports a manifest may ask for (`report`).
-pub const REPORTS: &[&str] = &["crosscheck", "table2", "tradeoff", "sensitivity", "rubbles", "none"];
+pub const REPORTS: &[&str] = &[
+    "crosscheck",
+    "table2",
+    "study",
+    "tradeoff",
+    "sensitivity",
+    "rubbles",
+    "none",
+];
 
 /// A relative change as a signed percentage with one decimal ("–" if missing or not finite).
 pub fn percent(e: Option<f64>) -> String {
@@ -107,6 +118,10 @@ pub struct RubbleEntry {
     /// the base native case of that μ is that folder instead of a new one.
     #[serde(default)]
     pub existing_runs: std::collections::BTreeMap<String, PathBuf>,
+    /// The μ of this rubble's cases (default: the manifest's `frictions`); a variant's own
+    /// `frictions` take their place.
+    #[serde(default)]
+    pub frictions: Option<Vec<f64>>,
     /// Tradeoff report: the variant of this rubble its other variants are measured against
     /// (default: the manifest's `reference_variant`, of this rubble if it has one, else of
     /// the first rubble that has it).
@@ -206,6 +221,7 @@ impl Manifest {
             .frictions
             .iter()
             .chain(m.variants.iter().flat_map(|v| v.frictions.iter().flatten()))
+            .chain(m.rubbles.iter().flat_map(|r| r.frictions.iter().flatten()))
         {
             if let Err(allowed) = crate::scenario::check_friction(*mu) {
                 return Err(format!("{f}: friction {mu}: {allowed}"));
@@ -264,7 +280,8 @@ impl Manifest {
                     continue;
                 }
                 for e in v.engines.as_ref().unwrap_or(&self.engines) {
-                    for &mu in v.frictions.as_ref().unwrap_or(&self.frictions) {
+                    let frictions = v.frictions.as_ref().or(r.frictions.as_ref());
+                    for &mu in frictions.unwrap_or(&self.frictions) {
                         let existing = r
                             .existing_runs
                             .iter()
@@ -659,6 +676,7 @@ pub fn run_stage(
         match m.report.as_str() {
             "crosscheck" => crosscheck_report::write(&root, &m, finished, &command),
             "table2" => table2_report::write(&root, &m, finished, &command),
+            "study" => study_report::write(&root, &m, finished, &command),
             "tradeoff" => tradeoff_report::write(&root, &m, finished, &command),
             "sensitivity" => sensitivity_report::write(&root, &m, finished, &command),
             _ => Ok(()),

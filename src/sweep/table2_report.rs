@@ -14,13 +14,13 @@ use std::path::Path;
 pub const REFERENCE: [(f64, f64, usize); 3] = [(0.1, 1170.0, 26), (0.3, 1440.0, 18), (0.6, 1670.0, 3)];
 
 /// The reference's row at `mu`, if it has one.
-fn reference_at(mu: f64) -> Option<&'static (f64, f64, usize)> {
+pub(super) fn reference_at(mu: f64) -> Option<&'static (f64, f64, usize)> {
     REFERENCE.iter().find(|r| (r.0 - mu).abs() < 1e-9)
 }
 
 /// The difference of a mean τ̄_δ0 (Pa) at `mu` from the reference's, as "+x %" ("–" without
 /// a reference or a mean).
-fn difference(mu: f64, mean: f64) -> String {
+pub(super) fn difference(mu: f64, mean: f64) -> String {
     match reference_at(mu) {
         Some(r) if mean.is_finite() => format!("{:+.0} %", 100.0 * (mean / r.1 - 1.0)),
         _ => "–".into(),
@@ -28,7 +28,7 @@ fn difference(mu: f64, mean: f64) -> String {
 }
 
 /// "s" unless `n` is one.
-fn plural(n: usize) -> &'static str {
+pub(super) fn plural(n: usize) -> &'static str {
     if n == 1 {
         ""
     } else {
@@ -36,7 +36,7 @@ fn plural(n: usize) -> &'static str {
     }
 }
 
-fn kpa(v: f64) -> String {
+pub(super) fn kpa(v: f64) -> String {
     if v.is_finite() {
         format!("{:.2}", v / 1e3)
     } else {
@@ -45,7 +45,7 @@ fn kpa(v: f64) -> String {
 }
 
 /// Whether the means rise with μ, over the μ that have finished runs (and which have none).
-fn rise_verdict(mus: &[f64], means: &[f64]) -> String {
+pub(super) fn rise_verdict(mus: &[f64], means: &[f64]) -> String {
     let have: Vec<(f64, f64)> = mus
         .iter()
         .zip(means)
@@ -244,7 +244,7 @@ fn change_with_mu_table(md: &mut String, changes: &[PairChange]) {
 
 /// The table of means: one row per μ over `runs`, beside the reference, and whether the means
 /// rise with μ. Returns (runs, mean τ_δ0 in Pa) for each μ, NaN where none finished.
-fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<(usize, f64)> {
+pub(super) fn means_table(md: &mut String, mus: &[f64], runs: &[&Finished]) -> Vec<(usize, f64)> {
     let _ = writeln!(
         md,
         "| μ | runs | τ̄_δ0 (kPa) | sd (kPa) | 95 % CI (kPa) | reference τ̄_δ0 (kPa) | reference runs | difference |"
@@ -488,41 +488,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     };
     let mut fmax = by_mu(&|r| r.summary.f_max_n.map(|f| (r.summary.h_delta0_m, f / 1e3)));
     let mut fmax_title = "F_MAX against keel thickness".to_string();
-    // F_α against h_δ0 for the run's d, mean porosity and densities (α of the first run).
-    if let Some(first) = base.first() {
-        let s = &first.summary;
-        let eta = base.iter().map(|r| r.summary.porosity).sum::<f64>() / base.len() as f64;
-        let (h0, h1) = base.iter().fold((f64::INFINITY, 0.0f64), |a, r| {
-            (a.0.min(r.summary.h_delta0_m), a.1.max(r.summary.h_delta0_m))
-        });
-        let (h0, h1) = (0.8 * h0, 1.2 * h1);
+    // F_α in colours after those of the μ, so that no curve takes a μ's colour.
+    if let Some((eta, curves)) = cone_buoyancy_curves(&base, mus.len()) {
         fmax_title = format!("F_MAX against keel thickness; F_α at the mean porosity {eta:.2}");
-        let phys = crate::dynamics::Physics::default();
-        // F_α in colours after the three of the μ, so that no curve takes a μ's colour.
-        for (k, &(alpha, _)) in s.cone_buoyancy_n.iter().enumerate() {
-            fmax.push(Series {
-                name: format!("F_α, α = {alpha}°"),
-                points: (0..=20)
-                    .map(|i| {
-                        let h = h0 + (h1 - h0) * i as f64 / 20.0;
-                        let f = crate::analysis::cone_buoyancy(
-                            alpha.to_radians(),
-                            h,
-                            s.indenter_diameter_m,
-                            eta,
-                            phys.water_density,
-                            phys.ice_density,
-                            phys.gravity,
-                        );
-                        (h, f / 1e3)
-                    })
-                    .collect(),
-                dashed: true,
-                markers: false,
-                colour: Some(mus.len() + k),
-                tags: Vec::new(),
-            });
-        }
+        fmax.extend(curves);
     }
     let pictures = [
         (
@@ -604,12 +573,54 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
 }
 
+/// F_α (kN) against h_δ0 over the h_δ0 range of `runs` (widened by a fifth), at their mean
+/// porosity, for each cone angle α of the first run, with its d and the default densities:
+/// dashed lines in palette colours from `colour0`. Returns the mean porosity and the curves;
+/// None without runs.
+pub(super) fn cone_buoyancy_curves(runs: &[&Finished], colour0: usize) -> Option<(f64, Vec<Series>)> {
+    let s = &runs.first()?.summary;
+    let eta = runs.iter().map(|r| r.summary.porosity).sum::<f64>() / runs.len() as f64;
+    let (h0, h1) = runs.iter().fold((f64::INFINITY, 0.0f64), |a, r| {
+        (a.0.min(r.summary.h_delta0_m), a.1.max(r.summary.h_delta0_m))
+    });
+    let (h0, h1) = (0.8 * h0, 1.2 * h1);
+    let phys = crate::dynamics::Physics::default();
+    let curves = s
+        .cone_buoyancy_n
+        .iter()
+        .enumerate()
+        .map(|(k, &(alpha, _))| Series {
+            name: format!("F_α, α = {alpha}°"),
+            points: (0..=20)
+                .map(|i| {
+                    let h = h0 + (h1 - h0) * i as f64 / 20.0;
+                    let f = crate::analysis::cone_buoyancy(
+                        alpha.to_radians(),
+                        h,
+                        s.indenter_diameter_m,
+                        eta,
+                        phys.water_density,
+                        phys.ice_density,
+                        phys.gravity,
+                    );
+                    (h, f / 1e3)
+                })
+                .collect(),
+            dashed: true,
+            markers: false,
+            colour: Some(colour0 + k),
+            tags: Vec::new(),
+        })
+        .collect();
+    Some((eta, curves))
+}
+
 /// The δ (m) of the mean fields: the largest of these at which every run has a field.
 const MEAN_FIELD_DELTAS: [f64; 7] = [0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1];
 
 /// Per μ, the mean of v_r/δ over `runs` (those of `protocol`) at the largest δ all of them
 /// have a field at (`report::mean_field`), as a map with its contours.
-fn mean_fields_section(
+pub(super) fn mean_fields_section(
     md: &mut String,
     root: &Path,
     m: &Manifest,
@@ -689,7 +700,7 @@ fn generation_of(root: &Path, r: &super::RubbleEntry) -> Option<crate::experimen
 
 /// "## Compute": the wall time of each rubble's generation and punches, and in all; records
 /// that kept only their last leg are marked as lower bounds, with the steps they cover.
-fn compute_section(md: &mut String, root: &Path, m: &Manifest, finished: &[&Finished]) {
+pub(super) fn compute_section(md: &mut String, root: &Path, m: &Manifest, finished: &[&Finished]) {
     let _ = writeln!(md, "\n## Compute\n");
     let _ = writeln!(
         md,
@@ -740,7 +751,8 @@ fn compute_section(md: &mut String, root: &Path, m: &Manifest, finished: &[&Fini
                         fmt(s.wall_time_s, 1.0)
                     ),
                     (None, _) if f.case.variant == AS_SAVED => format!("μ {} as saved: {punch}", f.case.friction),
-                    (None, _) => format!("μ {}: {punch}", f.case.friction),
+                    (None, _) if f.case.variant == "base" => format!("μ {}: {punch}", f.case.friction),
+                    (None, _) => format!("μ {} {}: {punch}", f.case.friction, f.case.variant),
                 })
             })
             .collect();
