@@ -691,6 +691,16 @@ fn study_sweep_reports_the_whole_study_on_tiny_rubbles() {
     assert_eq!(done.len(), 9);
     let md = std::fs::read_to_string(dir.join("study.md")).unwrap();
     assert!(md.contains("δ ≤ 20 mm"), "{md}");
+    // At a glance: each mean against the reference, judged by its confidence interval.
+    let glance = md.split("## At a glance").nth(1).unwrap_or_else(|| panic!("{md}"));
+    assert!(
+        glance.contains("τ̄_δ0 at μ = 0.1: ") && glance.contains("against the reference's 1.17: "),
+        "{glance}"
+    );
+    assert!(
+        glance.contains("τ̄_δ0 at μ = 0.6: ") && glance.contains("too few runs to tell"),
+        "{glance}"
+    );
     // Rubble c formed of equal blocks, as formed at μ = 0.1 (no re-settle at any μ).
     let c_row = md
         .lines()

@@ -107,6 +107,20 @@ fn percent_ci(v: &[f64]) -> String {
     )
 }
 
+/// Whether a mean with 95 % confidence half-width `ci` agrees with a reference value: the
+/// reference inside the interval, or on which side the interval lies.
+fn agreement(mean: f64, ci: f64, reference: f64) -> &'static str {
+    if !(mean.is_finite() && ci.is_finite()) {
+        "too few runs to tell"
+    } else if (mean - reference).abs() <= ci {
+        "agrees (the reference lies inside the 95 % CI)"
+    } else if mean > reference {
+        "differs (the 95 % CI lies above the reference)"
+    } else {
+        "differs (the 95 % CI lies below the reference)"
+    }
+}
+
 /// Mean and sample sd over runs of one quantity, "mean ± sd" with `digits` decimals.
 fn mean_pm(v: &[f64], digits: usize) -> String {
     let (m, sd, _) = mean_sd_ci(v);
@@ -264,11 +278,16 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         runs.len() - base.len(),
         window_m * 1e3
     );
+    let glance_at = md.len();
     rubbles_section(&mut md, m, &base);
-    table2_section(&mut md, &mus, &base);
+    let mut glance = table2_section(&mut md, &mus, &base);
     strength_section(&mut md, root, m, &mus, &base)?;
     deformation_section(&mut md, root, m, &mus, &base)?;
-    penalty_section(&mut md, &runs);
+    glance.extend(penalty_section(&mut md, &runs));
+    if !glance.is_empty() {
+        let list: String = glance.iter().map(|l| format!("- {l}\n")).collect();
+        md.insert_str(glance_at, &format!("## At a glance\n\n{list}\n"));
+    }
     runs_section(&mut md, m, &runs, window_m);
     let all: Vec<&Finished> = records.iter().map(|r| r.0).collect();
     t2::compute_section(&mut md, root, m, &all);
@@ -383,11 +402,29 @@ fn rubbles_section(md: &mut String, m: &Manifest, base: &[&Run]) {
 }
 
 /// Table 2 on every rubble and on the mixed ones, and the rise with μ as paired differences.
-fn table2_section(md: &mut String, mus: &[f64], base: &[&Run]) {
+/// Returns the lines of "At a glance": each mean and each rise against the reference's.
+fn table2_section(md: &mut String, mus: &[f64], base: &[&Run]) -> Vec<String> {
+    let mut glance = Vec::new();
     let _ = writeln!(md, "## Table 2\n");
     let all: Vec<&Finished> = base.iter().map(|r| &r.common).collect();
     let _ = writeln!(md, "Every rubble:\n");
     let means = t2::means_table(md, mus, &all);
+    for &mu in mus {
+        let v: Vec<f64> = base.iter().filter(|r| r.mu() == mu).filter_map(|r| r.tau()).collect();
+        let (mean, _, ci) = mean_sd_ci(&v);
+        if let Some(r) = t2::reference_at(mu) {
+            glance.push(format!(
+                "τ̄_δ0 at μ = {mu}: {} kPa ({} run{}, 95 % CI {} … {}) against the reference's {}: {}.",
+                kpa(mean),
+                v.len(),
+                plural(v.len()),
+                kpa(mean - ci),
+                kpa(mean + ci),
+                kpa(r.1),
+                agreement(mean, ci, r.1)
+            ));
+        }
+    }
     let mixed: Vec<&Finished> = base.iter().filter(|r| !r.homogeneous()).map(|r| &r.common).collect();
     if mixed.len() < all.len() {
         let _ = writeln!(md, "Mixed rubbles only:\n");
@@ -411,7 +448,19 @@ fn table2_section(md: &mut String, mus: &[f64], base: &[&Run]) {
             })
             .collect();
         let reference = match (t2::reference_at(w[0]), t2::reference_at(w[1])) {
-            (Some(a), Some(b)) => percent(Some(b.1 / a.1 - 1.0)),
+            (Some(a), Some(b)) => {
+                let rise = b.1 / a.1 - 1.0;
+                let (mean, _, ci) = mean_sd_ci(&rises);
+                glance.push(format!(
+                    "Rise of τ_δ0 from μ = {} to {} (paired): {} against the reference's {}: {}.",
+                    w[0],
+                    w[1],
+                    percent_ci(&rises),
+                    percent(Some(rise)),
+                    agreement(mean, ci, rise)
+                ));
+                percent(Some(rise))
+            }
             _ => "–".into(),
         };
         let _ = writeln!(
@@ -424,6 +473,7 @@ fn table2_section(md: &mut String, mus: &[f64], base: &[&Run]) {
         );
     }
     let _ = writeln!(md);
+    glance
 }
 
 /// F_MAX and τ_δ0 against h_δ0 and τ_δ0 against η (the reference's Figs. 8, 9, 11).
@@ -819,11 +869,13 @@ fn deformation_section(md: &mut String, root: &Path, m: &Manifest, mus: &[f64], 
 
 /// The penalty study: τ_δ0 of each configuration at each s, and its change from one s to the
 /// next against the spread between configurations at one s.
-fn penalty_section(md: &mut String, runs: &[Run]) {
+/// Returns the line of "At a glance": the changes with s against the spread at one s.
+fn penalty_section(md: &mut String, runs: &[Run]) -> Vec<String> {
     let studied: Vec<&Run> = runs.iter().filter(|r| r.common.case.variant != "base").collect();
     if studied.is_empty() {
-        return;
+        return Vec::new();
     }
+    let mut glance = Vec::new();
     // The configurations and μ with a penalty run, and each with its base run.
     let mut keys: Vec<(&str, f64)> = studied.iter().map(|r| (r.rubble(), r.mu())).collect();
     keys.dedup();
@@ -888,20 +940,20 @@ fn penalty_section(md: &mut String, runs: &[Run]) {
     }
     let _ = writeln!(md);
     for (k, w) in penalties.windows(2).enumerate() {
-        let _ = writeln!(
-            md,
-            "- τ_δ0 from s = {:.0e} to {:.0e}: {}.",
+        let line = format!(
+            "τ_δ0 from s = {:.0e} to {:.0e}: {}.",
             w[0],
             w[1],
             percent_ci(&changes[k])
         );
+        let _ = writeln!(md, "- {line}");
+        glance.push(line);
     }
     for &s in &penalties {
         let v: Vec<f64> = keys.iter().filter_map(|&key| at(key, s).and_then(Run::tau)).collect();
         let (mean, sd, _) = mean_sd_ci(&v);
-        let _ = writeln!(
-            md,
-            "- Between configurations at s = {s:.0e}: τ̄_δ0 = {} kPa, sd {} kPa ({} of the mean, {} runs).",
+        let line = format!(
+            "Between configurations at s = {s:.0e}: τ̄_δ0 = {} kPa, sd {} kPa ({} of the mean, {} runs).",
             kpa(mean),
             kpa(sd),
             if sd.is_finite() {
@@ -911,8 +963,11 @@ fn penalty_section(md: &mut String, runs: &[Run]) {
             },
             v.len()
         );
+        let _ = writeln!(md, "- {line}");
+        glance.push(line);
     }
     let _ = writeln!(md);
+    glance
 }
 
 /// Every run of the study with its common-travel and whole-travel F_MAX.
@@ -986,6 +1041,14 @@ mod tests {
         assert_eq!(m.len(), 2);
         assert!((m[0].1 - 0.4).abs() < 1e-12 && (m[0].2 - 0.1).abs() < 1e-12 && m[0].3 == 3);
         assert!((m[1].1 - 0.3).abs() < 1e-12 && m[1].3 == 2);
+    }
+
+    #[test]
+    fn a_mean_agrees_with_a_reference_inside_its_interval() {
+        assert!(agreement(1.11, 0.07, 1.17).starts_with("agrees"));
+        assert!(agreement(1.30, 0.07, 1.17).ends_with("above the reference)"));
+        assert!(agreement(1.00, 0.07, 1.17).ends_with("below the reference)"));
+        assert_eq!(agreement(1.1, f64::NAN, 1.17), "too few runs to tell");
     }
 
     #[test]
