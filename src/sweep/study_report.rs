@@ -107,6 +107,26 @@ fn percent_ci(v: &[f64]) -> String {
     )
 }
 
+/// The largest difference between the means of `groups` and the pooled sample sd within
+/// them; None without two groups that have values or without a degree of freedom within.
+fn between_and_within(groups: &[Vec<f64>]) -> Option<(f64, f64)> {
+    let have: Vec<&Vec<f64>> = groups.iter().filter(|g| !g.is_empty()).collect();
+    let n: usize = have.iter().map(|g| g.len()).sum();
+    if have.len() < 2 || n <= have.len() {
+        return None;
+    }
+    let means: Vec<f64> = have.iter().map(|g| g.iter().sum::<f64>() / g.len() as f64).collect();
+    let ss: f64 = have
+        .iter()
+        .zip(&means)
+        .map(|(g, m)| g.iter().map(|x| (x - m).powi(2)).sum::<f64>())
+        .sum();
+    let (lo, hi) = means
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &m| (a.0.min(m), a.1.max(m)));
+    Some((hi - lo, (ss / (n - have.len()) as f64).sqrt()))
+}
+
 /// Whether a mean with 95 % confidence half-width `ci` agrees with a reference value: the
 /// reference inside the interval, or on which side the interval lies.
 fn agreement(mean: f64, ci: f64, reference: f64) -> &'static str {
@@ -397,6 +417,27 @@ fn rubbles_section(md: &mut String, m: &Manifest, base: &[&Run]) {
             "By release speed, mixed rubbles as formed: {}.",
             by_speed.join("; ")
         );
+        let groups: Vec<Vec<f64>> = speeds
+            .iter()
+            .map(|&v| {
+                keels
+                    .iter()
+                    .filter(|k| !k.homogeneous && !k.resettled && k.release_speed == Some(v))
+                    .map(|k| k.porosity)
+                    .collect()
+            })
+            .collect();
+        if let Some((spread, sd)) = between_and_within(&groups) {
+            let _ = writeln!(
+                md,
+                "The means of the release speeds differ by up to {spread:.3}, against a pooled sd                  of {sd:.3} between rubbles of one release speed: {}.",
+                if spread <= 2.0 * sd {
+                    "within twice the scatter between seeds, so the release velocity does not set the porosity here"
+                } else {
+                    "beyond twice the scatter between seeds"
+                }
+            );
+        }
     }
     let _ = writeln!(md);
 }
@@ -425,10 +466,23 @@ fn table2_section(md: &mut String, mus: &[f64], base: &[&Run]) -> Vec<String> {
             ));
         }
     }
-    let mixed: Vec<&Finished> = base.iter().filter(|r| !r.homogeneous()).map(|r| &r.common).collect();
-    if mixed.len() < all.len() {
-        let _ = writeln!(md, "Mixed rubbles only:\n");
-        t2::means_table(md, mus, &mixed);
+    // The same over parts of the ensemble, where it has more than one kind of rubble.
+    type Keep<'a> = &'a dyn Fn(&Run) -> bool;
+    let parts: [(&str, Keep); 3] = [
+        ("Mixed rubbles only", &|r| !r.homogeneous()),
+        ("Rubbles re-settled at a smaller μ before the punch only", &|r| {
+            r.common.summary.settle.is_some()
+        }),
+        ("Rubbles punched as they formed only", &|r| {
+            r.common.summary.settle.is_none()
+        }),
+    ];
+    for (title, keep) in parts {
+        let part: Vec<&Finished> = base.iter().filter(|r| keep(r)).map(|r| &r.common).collect();
+        if !part.is_empty() && part.len() < all.len() {
+            let _ = writeln!(md, "{title}:\n");
+            t2::means_table(md, mus, &part);
+        }
     }
     let _ = writeln!(
         md,
@@ -1041,6 +1095,15 @@ mod tests {
         assert_eq!(m.len(), 2);
         assert!((m[0].1 - 0.4).abs() < 1e-12 && (m[0].2 - 0.1).abs() < 1e-12 && m[0].3 == 3);
         assert!((m[1].1 - 0.3).abs() < 1e-12 && m[1].3 == 2);
+    }
+
+    #[test]
+    fn group_means_are_set_against_the_pooled_spread_within_groups() {
+        // Means 1 and 4 (3 apart); within: deviations ±1 and ±1, 0 → SS 4 over 5 − 2 dof.
+        let (spread, sd) = between_and_within(&[vec![0.0, 2.0], vec![3.0, 4.0, 5.0], vec![]]).unwrap();
+        assert!((spread - 3.0).abs() < 1e-12 && (sd - (4.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!(between_and_within(&[vec![1.0], vec![2.0]]), None);
+        assert_eq!(between_and_within(&[vec![1.0, 2.0]]), None);
     }
 
     #[test]
