@@ -31,6 +31,10 @@ use std::path::Path;
 /// The threshold of the failure angle (method §4), for the text.
 const V_T_MM: f64 = 100.0;
 
+/// Runs whose travel ends within this of the farthest (m) count as punched as far: half the
+/// default record interval.
+const HALF_MM: f64 = 5e-4;
+
 /// One finished native run as the study reads it.
 struct Run {
     /// The run with F_MAX, its plateau and τ_δ0 taken over the common travel.
@@ -671,7 +675,7 @@ fn deformation_section(md: &mut String, root: &Path, m: &Manifest, mus: &[f64], 
     let farthest = base.iter().map(|r| r.reached_m).fold(0.0f64, f64::max);
     let deep: Vec<&Run> = base
         .iter()
-        .filter(|r| r.reached_m >= farthest - 1e-9)
+        .filter(|r| r.reached_m >= farthest - HALF_MM)
         .copied()
         .collect();
     let deep_mus: Vec<f64> = mus
