@@ -747,6 +747,23 @@ fn deformation_section(md: &mut String, root: &Path, m: &Manifest, mus: &[f64], 
                 colour: Some(k),
                 tags: Vec::new(),
             });
+            // The spread between configurations at the largest δ.
+            if k + 1 == shown.len() {
+                for (sign, name) in [(-1.0, "− sd"), (1.0, "+ sd")] {
+                    series.push(Series {
+                        name: format!("δ = {:.0} mm, mean {name}", d * 1e3),
+                        points: mean
+                            .iter()
+                            .filter(|p| p.2.is_finite())
+                            .map(|p| (p.0, (p.1 + sign * p.2) * 1e3))
+                            .collect(),
+                        dashed: true,
+                        markers: false,
+                        colour: Some(k),
+                        tags: Vec::new(),
+                    });
+                }
+            }
         }
         series.push(Series {
             name: "indenter edge".into(),
