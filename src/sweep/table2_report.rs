@@ -698,6 +698,19 @@ fn generation_of(root: &Path, r: &super::RubbleEntry) -> Option<crate::experimen
         .generation
 }
 
+/// The time step rubble entry `r` was generated with: the generation-only `rubble.dt_s` of
+/// the scenario in its generation folder, else that scenario's `numerics.dt_s`.
+fn generation_dt(root: &Path, r: &super::RubbleEntry) -> Option<f64> {
+    let (text, name) = RunFolder::new(super::rubbles_report::generate_dir(root, r))
+        .read_scenario()
+        .ok()?;
+    let sc = crate::scenario::Scenario::parse(&text, &name).ok()?;
+    let physics = sc.physics(&name).ok()?;
+    let numerics = sc.numerics(&name).ok()?;
+    let (_, g) = sc.generation(&name, &physics).ok()??;
+    Some(g.dt.unwrap_or(numerics.dt))
+}
+
 /// "## Compute": the wall time of each rubble's generation and punches, and in all; records
 /// that kept only their last leg are marked as lower bounds, with the steps they cover.
 pub(super) fn compute_section(md: &mut String, root: &Path, m: &Manifest, finished: &[&Finished]) {
@@ -728,7 +741,10 @@ pub(super) fn compute_section(md: &mut String, root: &Path, m: &Manifest, finish
     for r in &m.rubbles {
         let runs: Vec<&&Finished> = finished.iter().filter(|f| f.case.rubble == r.name).collect();
         let Some(first) = runs.first() else { continue };
-        let dt = first.summary.dt_s;
+        // A generation with its own Δt (`rubble.dt_s`) takes fewer steps than the punch's
+        // Δt would; its re-settle with the punch numerics (a fraction of a second) is left
+        // out of the count, so that a whole record is never taken for a partial one.
+        let dt = generation_dt(root, r).unwrap_or(first.summary.dt_s);
         let gen = generation_of(root, r)
             .map(|g| fmt(g.wall_time_s, recorded_fraction(g.steps, g.simulated_time, dt)))
             .unwrap_or_else(|| "–".into());
@@ -833,6 +849,23 @@ mod tests {
         let mut none = String::new();
         change_with_mu_table(&mut none, &[c("b", 0.3, 0.2, 0.03)]);
         assert!(none.is_empty());
+    }
+
+    #[test]
+    fn a_generation_is_counted_at_its_own_time_step() {
+        let root = std::env::temp_dir().join(format!("keelsim_gen_dt_{}", std::process::id()));
+        let dir = root.join("runs/r/generate");
+        std::fs::create_dir_all(&dir).unwrap();
+        let tiny = include_str!("../../tests/data/tiny_sweep.toml");
+        let entry: super::super::RubbleEntry = toml::from_str("name = \"r\"\nscenario = \"tiny.toml\"").unwrap();
+        std::fs::write(dir.join("scenario.toml"), tiny).unwrap();
+        assert_eq!(generation_dt(&root, &entry), Some(2e-4));
+        let own = tiny.replace("[rubble]\n", "[rubble]\ndt_s = 4e-4\n");
+        std::fs::write(dir.join("scenario.toml"), own).unwrap();
+        assert_eq!(generation_dt(&root, &entry), Some(4e-4));
+        // 17.05 s at 4e-4 s and a 0.5 s re-settle at 2e-4 s: a whole record.
+        assert_eq!(recorded_fraction(42_625 + 2_500, 17.55, 4e-4), 1.0);
+        let _ = std::fs::remove_dir_all(&root);
     }
 
     #[test]
