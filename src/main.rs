@@ -10,6 +10,27 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 use std::sync::atomic::Ordering;
+
+/// `println!` for results on standard output: a reader that has gone (`keelsim sweep M
+/// --list | head -3`) ends the program quietly with the status of a broken pipe, as a Unix
+/// filter ends; any other write error is reported.
+macro_rules! outln {
+    ($($arg:tt)*) => { out(format_args!($($arg)*)) };
+}
+
+/// Exit status of a program ended by SIGPIPE (128 + 13).
+const BROKEN_PIPE_EXIT: i32 = 141;
+
+fn out(line: std::fmt::Arguments) {
+    use std::io::Write;
+    if let Err(e) = writeln!(std::io::stdout().lock(), "{line}") {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(BROKEN_PIPE_EXIT);
+        }
+        eprintln!("keelsim: cannot write to standard output: {e}");
+        std::process::exit(1);
+    }
+}
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -455,7 +476,7 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
         } => {
             if list {
                 for line in keelsim::sweep::list(&manifest, stage).map_err(|e| anyhow::anyhow!(e))? {
-                    println!("{line}");
+                    outln!("{line}");
                 }
                 return Ok(());
             }
@@ -513,10 +534,10 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             };
             if generated_only {
                 let k = keelsim::report::analyse_rubble(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
-                println!("{}", serde_json::to_string_pretty(&k)?);
+                outln!("{}", serde_json::to_string_pretty(&k)?);
             } else {
                 let s = keelsim::report::analyse(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
-                println!("{}", serde_json::to_string_pretty(&s)?);
+                outln!("{}", serde_json::to_string_pretty(&s)?);
             }
             Ok(())
         }
@@ -596,26 +617,26 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             state,
             full_search,
         } => {
-            println!("keelsim bench on {} threads", rayon::current_num_threads());
+            outln!("keelsim bench on {} threads", rayon::current_num_threads());
             for (name, rate, active) in keelsim::bench::kernel_throughput(kernel_samples) {
-                println!(
+                outln!(
                     "block-pair kernel {name}: {rate:.0} evaluations/s ({:.2} µs each, {active:.1} active element pairs), median of 7",
                     1e6 / rate
                 );
             }
             for (n, tilt) in blocks.iter().flat_map(|&n| [(n, 0.0), (n, 0.01)]) {
                 let b = keelsim::bench::step_timing(n, tilt, 50, steps, repeats).map_err(|e| anyhow::anyhow!(e))?;
-                println!("packed rubble (tilts ≤ {}°): {b}", b.tilt_deg);
+                outln!("packed rubble (tilts ≤ {}°): {b}", b.tilt_deg);
             }
             if let Some(path) = state {
                 let skin = keelsim::world::DEFAULT_CONTACT_SKIN;
                 let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin))
                     .map_err(|e| anyhow::anyhow!(e))?;
-                println!("saved state {}: {b}", path.display());
+                outln!("saved state {}: {b}", path.display());
                 if full_search {
                     let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, None)
                         .map_err(|e| anyhow::anyhow!(e))?;
-                    println!("saved state {}, full search: {b}", path.display());
+                    outln!("saved state {}, full search: {b}", path.display());
                 }
             }
             Ok(())

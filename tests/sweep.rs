@@ -772,3 +772,24 @@ fn study_sweep_reports_the_whole_study_on_tiny_rubbles() {
     assert_eq!(std::fs::read_to_string(dir.join("study.md")).unwrap(), md);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `keelsim sweep M --list | head -1`: a reader that has gone ends the listing quietly with
+/// the status of a broken pipe, not with a panic.
+#[test]
+fn a_list_read_by_a_reader_that_goes_ends_quietly() {
+    let (dir, manifest) = sweep_folder("pipe", T2_MANIFEST);
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_keelsim"))
+        .args(["sweep", manifest.to_str().unwrap(), "--list"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes before the first line is written.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(!out.status.success());
+    assert!(out.status.code().is_none_or(|c| c == 141), "{:?}: {stderr}", out.status);
+    let _ = std::fs::remove_dir_all(&dir);
+}
