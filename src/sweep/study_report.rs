@@ -952,8 +952,12 @@ fn penalty_section(md: &mut String, runs: &[Run]) -> Vec<String> {
     }
     let mut glance = Vec::new();
     // The configurations and μ with a penalty run, and each with its base run.
-    let mut keys: Vec<(&str, f64)> = studied.iter().map(|r| (r.rubble(), r.mu())).collect();
-    keys.dedup();
+    let mut keys: Vec<(&str, f64)> = Vec::new();
+    for r in &studied {
+        if !keys.contains(&(r.rubble(), r.mu())) {
+            keys.push((r.rubble(), r.mu()));
+        }
+    }
     let mut penalties: Vec<f64> = runs
         .iter()
         .filter(|r| keys.contains(&(r.rubble(), r.mu())))
