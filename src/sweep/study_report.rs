@@ -1032,7 +1032,7 @@ fn penalty_section(md: &mut String, runs: &[Run]) -> Vec<String> {
         let v: Vec<f64> = keys.iter().filter_map(|&key| at(key, s).and_then(Run::tau)).collect();
         let (mean, sd, _) = mean_sd_ci(&v);
         let line = format!(
-            "Between configurations at s = {s:.0e}: τ̄_δ0 = {} kPa, sd {} kPa ({} of the mean, {} runs).",
+            "Between configurations at s = {s:.0e}: τ̄_δ0 = {} kPa, sd {} kPa ({} of the mean, {} run{}).",
             kpa(mean),
             kpa(sd),
             if sd.is_finite() {
@@ -1040,7 +1040,8 @@ fn penalty_section(md: &mut String, runs: &[Run]) -> Vec<String> {
             } else {
                 "–".into()
             },
-            v.len()
+            v.len(),
+            plural(v.len())
         );
         let _ = writeln!(md, "- {line}");
         glance.push(line);
