@@ -24,7 +24,7 @@ use crate::analysis::{self, BottomProfile};
 use crate::experiment::run_folder::RunFolder;
 use crate::figure::{self, Series};
 use crate::scene::rubble::RubbleSpec;
-use crate::stats::{linear_fit, mean_sd_ci, LinearFit};
+use crate::stats::{linear_fit, mean_and_range, mean_sd_ci, LinearFit};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -125,9 +125,7 @@ fn between_and_within(groups: &[Vec<f64>]) -> Option<(f64, f64)> {
         .zip(&means)
         .map(|(g, m)| g.iter().map(|x| (x - m).powi(2)).sum::<f64>())
         .sum();
-    let (lo, hi) = means
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &m| (a.0.min(m), a.1.max(m)));
+    let (_, lo, hi) = mean_and_range(&means);
     Some((hi - lo, (ss / (n - have.len()) as f64).sqrt()))
 }
 
@@ -381,9 +379,7 @@ fn rubbles_section(md: &mut String, m: &Manifest, base: &[&Run]) {
         return;
     }
     let eta: Vec<f64> = keels.iter().map(|k| k.porosity).collect();
-    let (lo, hi) = eta
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
+    let (_, lo, hi) = mean_and_range(&eta);
     let group = |pick: &dyn Fn(&Keel) -> bool| -> String {
         let v: Vec<f64> = keels.iter().filter(|k| pick(k)).map(|k| k.porosity).collect();
         if v.is_empty() {
@@ -637,10 +633,8 @@ fn strength_section(md: &mut String, root: &Path, m: &Manifest, mus: &[f64], bas
     let all_fits = per_mu(&tau_eta, false);
     let mixed_fits = per_mu(&tau_eta, true);
     let mut series = by_mu_series(base, mus, &tau_eta);
-    let (x0, x1) = base
-        .iter()
-        .map(|r| r.common.summary.porosity)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| (a.0.min(x), a.1.max(x)));
+    let porosities: Vec<f64> = base.iter().map(|r| r.common.summary.porosity).collect();
+    let (_, x0, x1) = mean_and_range(&porosities);
     for (i, (mu, fit)) in all_fits.iter().enumerate() {
         if let Some(fit) = fit {
             series.push(fit_line(format!("fit, μ = {mu}"), fit, x0, x1, i, false));
