@@ -432,7 +432,8 @@ fn rubbles_section(md: &mut String, m: &Manifest, base: &[&Run]) {
         if let Some((spread, sd)) = between_and_within(&groups) {
             let _ = writeln!(
                 md,
-                "The means of the release speeds differ by up to {spread:.3}, against a pooled sd                  of {sd:.3} between rubbles of one release speed: {}.",
+                "The means of the release speeds differ by up to {spread:.3}, against a pooled sd \
+                 of {sd:.3} between rubbles of one release speed: {}.",
                 if spread <= 2.0 * sd {
                     "within twice the scatter between seeds, so the release velocity does not set the porosity here"
                 } else {
