@@ -10,8 +10,8 @@
 //! - **Deformation** (Figs. 16–18): over the configurations punched farthest, the mean
 //!   keel-bottom profile v̄_b(r) at several δ, the mean compaction (v̄_b − δ)/h_δ0 and the
 //!   failure angle α_t against δ, with their spread; the δ at which F first reaches F_MAX.
-//! - **Penalty study**: rubbles punched with another penalty s (variants whose s differs from
-//!   their base run's) beside their base runs: τ_δ0 at each s and its change from one s to the
+//! - **Penalty study**: rubbles punched with another penalty s (variants that set
+//!   `numerics.penalty_n_m2`) beside their base runs: τ_δ0 at each s and its change from one s to the
 //!   next, against the spread of τ_δ0 between configurations at one s.
 //!
 //! Runs of different travel are compared on the travel all of them reached: F_MAX (and
@@ -63,6 +63,20 @@ impl Run {
     fn tau(&self) -> Option<f64> {
         self.common.summary.tau_delta0_pa
     }
+}
+
+/// Whether manifest variant `variant` sets its own penalty (`numerics.penalty_n_m2` in its
+/// overrides): its runs make the penalty study, beside the base runs of the same rubbles.
+fn sets_penalty(m: &Manifest, variant: &str) -> bool {
+    m.variants.iter().any(|v| {
+        v.name == variant
+            && v.name != "base"
+            && v.overrides
+                .as_ref()
+                .and_then(|o| o.get("numerics"))
+                .and_then(|n| n.get("penalty_n_m2"))
+                .is_some()
+    })
 }
 
 /// The generation settings of the scenario a run was made from.
@@ -245,15 +259,7 @@ fn write_svg(root: &Path, m: &Manifest, md: &mut String, tag: &str, svg: Result<
 /// Writes `<root>/<name>.md` and its pictures.
 pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &str) -> Result<(), String> {
     let native: Vec<&Finished> = rows.iter().filter(|f| f.case.engine == "native").collect();
-    let base_penalty = |f: &Finished| {
-        native
-            .iter()
-            .find(|g| g.case.variant == "base" && g.case.rubble == f.case.rubble && g.case.friction == f.case.friction)
-            .map(|g| g.summary.penalty_n_m2)
-    };
-    // The penalty study's runs: variants whose s differs from their base run's.
-    let is_penalty =
-        |f: &Finished| f.case.variant != "base" && base_penalty(f).is_some_and(|s| s != f.summary.penalty_n_m2);
+    let is_penalty = |f: &Finished| sets_penalty(m, &f.case.variant);
     let records: Vec<(&Finished, Vec<f64>, Vec<f64>)> = native
         .iter()
         .filter(|f| f.case.variant == "base" || is_penalty(f))
@@ -1168,6 +1174,28 @@ mod tests {
         assert_eq!(m.len(), 2);
         assert!((m[0].1 - 0.4).abs() < 1e-12 && (m[0].2 - 0.1).abs() < 1e-12 && m[0].3 == 3);
         assert!((m[1].1 - 0.3).abs() < 1e-12 && m[1].3 == 2);
+    }
+
+    #[test]
+    fn the_penalty_study_is_the_variants_that_set_the_penalty() {
+        let m: Manifest = toml::from_str(
+            r#"
+            name = "s"
+            frictions = [0.3]
+            rubbles = [{ name = "a", scenario = "a.toml" }]
+            [[variants]]
+            name = "base"
+            [[variants]]
+            name = "stiff"
+            overrides = { numerics = { penalty_n_m2 = 1.0e8, dt_s = 1.0e-4 } }
+            [[variants]]
+            name = "short"
+            overrides = { numerics = { dt_s = 1.0e-4 } }
+            "#,
+        )
+        .unwrap();
+        assert!(sets_penalty(&m, "stiff"));
+        assert!(!sets_penalty(&m, "short") && !sets_penalty(&m, "base") && !sets_penalty(&m, "other"));
     }
 
     #[test]
