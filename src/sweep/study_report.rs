@@ -642,10 +642,15 @@ fn strength_section(md: &mut String, root: &Path, m: &Manifest, mus: &[f64], bas
     let all_fits = per_mu(&tau_eta, false);
     let mixed_fits = per_mu(&tau_eta, true);
     let mut series = by_mu_series(base, mus, &tau_eta);
-    let porosities: Vec<f64> = base.iter().map(|r| r.common.summary.porosity).collect();
-    let (_, x0, x1) = mean_and_range(&porosities);
     for (i, (mu, fit)) in all_fits.iter().enumerate() {
         if let Some(fit) = fit {
+            // Each line over the porosities it was fitted to.
+            let porosities: Vec<f64> = base
+                .iter()
+                .filter(|r| r.mu() == *mu)
+                .filter_map(|r| tau_eta(r).map(|p| p.0))
+                .collect();
+            let (_, x0, x1) = mean_and_range(&porosities);
             series.push(fit_line(format!("fit, μ = {mu}"), fit, x0, x1, i, false));
         }
     }
