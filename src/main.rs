@@ -10,6 +10,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::Duration;
 
 /// `println!` for results on standard output: a reader that has gone (`keelsim sweep M
 /// --list | head -3`) ends the program quietly with the status of a broken pipe, as a Unix
@@ -31,8 +33,6 @@ fn out(line: std::fmt::Arguments) {
         std::process::exit(1);
     }
 }
-use std::sync::Arc;
-use std::time::Duration;
 
 #[derive(Parser)]
 #[command(

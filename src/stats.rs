@@ -67,6 +67,9 @@ pub struct LinearFit {
     /// R² = 1 − SS_res / SS_tot (1 for points on the line; NaN if every y is equal).
     pub r2: f64,
     pub n: usize,
+    /// The smallest and largest x of the points: the span over which the data back the line.
+    pub x_min: f64,
+    pub x_max: f64,
 }
 
 /// The least-squares line through `points` (x, y); None for fewer than two points or when
@@ -92,6 +95,8 @@ pub fn linear_fit(points: &[(f64, f64)]) -> Option<LinearFit> {
         intercept,
         r2: if syy > 0.0 { 1.0 - ss_res / syy } else { f64::NAN },
         n,
+        x_min: points.iter().map(|p| p.0).fold(f64::INFINITY, f64::min),
+        x_max: points.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max),
     })
 }
 

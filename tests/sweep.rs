@@ -778,15 +778,16 @@ fn study_sweep_reports_the_whole_study_on_tiny_rubbles() {
 #[test]
 fn a_list_read_by_a_reader_that_goes_ends_quietly() {
     let (dir, manifest) = sweep_folder("pipe", T2_MANIFEST);
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_keelsim"))
+    // The reader has gone before the program starts, so its first line meets a closed pipe
+    // whatever the timing.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_keelsim"))
         .args(["sweep", manifest.to_str().unwrap(), "--list"])
-        .stdout(std::process::Stdio::piped())
+        .stdout(writer)
         .stderr(std::process::Stdio::piped())
-        .spawn()
+        .output()
         .unwrap();
-    // The reader goes before the first line is written.
-    drop(child.stdout.take());
-    let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(!out.status.success());

@@ -234,15 +234,15 @@ fn by_mu_series(runs: &[&Run], mus: &[f64], pick: &dyn Fn(&Run) -> Option<(f64, 
     out
 }
 
-/// A straight line over [x0, x1] in colour `colour`.
-fn fit_line(name: String, fit: &LinearFit, x0: f64, x1: f64, colour: usize, dashed: bool) -> Series {
+/// The fitted line over the span of its points, in colour `colour`.
+fn fit_line(name: String, fit: &LinearFit, colour: usize) -> Series {
     Series {
         name,
-        points: vec![
-            (x0, fit.intercept + fit.slope * x0),
-            (x1, fit.intercept + fit.slope * x1),
-        ],
-        dashed,
+        points: [fit.x_min, fit.x_max]
+            .iter()
+            .map(|&x| (x, fit.intercept + fit.slope * x))
+            .collect(),
+        dashed: false,
         markers: false,
         colour: Some(colour),
         tags: Vec::new(),
@@ -644,14 +644,7 @@ fn strength_section(md: &mut String, root: &Path, m: &Manifest, mus: &[f64], bas
     let mut series = by_mu_series(base, mus, &tau_eta);
     for (i, (mu, fit)) in all_fits.iter().enumerate() {
         if let Some(fit) = fit {
-            // Each line over the porosities it was fitted to.
-            let porosities: Vec<f64> = base
-                .iter()
-                .filter(|r| r.mu() == *mu)
-                .filter_map(|r| tau_eta(r).map(|p| p.0))
-                .collect();
-            let (_, x0, x1) = mean_and_range(&porosities);
-            series.push(fit_line(format!("fit, μ = {mu}"), fit, x0, x1, i, false));
+            series.push(fit_line(format!("fit, μ = {mu}"), fit, i));
         }
     }
     write_svg(
