@@ -744,6 +744,10 @@ fn study_sweep_reports_the_whole_study_on_tiny_rubbles() {
         "{md}"
     );
     assert!(md.contains("| a | 0.3 | "), "{md}");
+    assert!(
+        md.contains("μ = 0.3, v̄_b under the indenter (mean ± sd over configurations) and where"),
+        "{md}"
+    );
     // The penalty study: a and b at s = 1e6 beside their base runs.
     let penalty = md.split("## Penalty study").nth(1).unwrap_or_else(|| panic!("{md}"));
     assert!(

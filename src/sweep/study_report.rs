@@ -806,12 +806,12 @@ fn keel_bottom_figure(md: &mut String, root: &Path, m: &Manifest, deep: &Deep, m
             .collect();
         let mean = mean_profile(&profiles);
         let under: Vec<f64> = profiles.iter().filter_map(|p| under_indenter_mm(p, radius)).collect();
-        notes.push(format!(
-            "δ = {:.0} mm: v̄_b under the indenter {} mm (mean ± sd over configurations), the mean profile falling to {V_T_MM:.0} mm at r = {}",
-            d * 1e3,
-            mean_pm(&under, 0),
-            r_at_level(&mean, V_T_MM / 1e3).map_or("–".into(), |r| format!("{r:.2} m")),
-        ));
+        let falls = match r_at_level(&mean, V_T_MM / 1e3) {
+            Some(r) => format!("r = {r:.2} m"),
+            None if mean.iter().all(|p| p.1 <= V_T_MM / 1e3) => format!("nowhere above {V_T_MM:.0} mm"),
+            None => "beyond the profile".into(),
+        };
+        notes.push(format!("δ = {:.0} mm: {} mm, {falls}", d * 1e3, mean_pm(&under, 0)));
         series.push(Series {
             name: format!("δ = {:.0} mm", d * 1e3),
             points: mean.iter().map(|p| (p.0, p.1 * 1e3)).collect(),
@@ -858,7 +858,12 @@ fn keel_bottom_figure(md: &mut String, root: &Path, m: &Manifest, deep: &Deep, m
             true,
         ),
     )?;
-    let _ = writeln!(md, "μ = {mu}: {}.\n", notes.join("; "));
+    let _ = writeln!(
+        md,
+        "μ = {mu}, v̄_b under the indenter (mean ± sd over configurations) and where the mean profile \
+         falls to {V_T_MM:.0} mm: {}.\n",
+        notes.join("; ")
+    );
     Ok(())
 }
 
