@@ -1,5 +1,6 @@
 //! The statistics of the reports: means, sample standard deviations, Student-t confidence
-//! intervals of a mean, ranges, relative changes, medians and least-squares lines. The t quantiles are a table
+//! intervals of a mean, ranges, relative changes, medians, least-squares lines and planes with
+//! the confidence intervals of their coefficients. The t quantiles are a table
 //! (to three decimals, as the reports print them) rather than a statistics crate: the
 //! reports need one quantile of a few small samples.
 
@@ -100,6 +101,41 @@ pub fn linear_fit(points: &[(f64, f64)]) -> Option<LinearFit> {
     })
 }
 
+/// A least-squares fit y = b₀ + Σⱼ bⱼ xⱼ with the 95 % confidence half-width of each
+/// coefficient (Student's t over n − p degrees of freedom, p the number of coefficients).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MultipleFit {
+    /// b₀, b₁, …: the intercept first, then one per regressor in the order given.
+    pub coefficients: Vec<f64>,
+    /// t₀.₉₇₅(n − p) · se(bⱼ), se² the diagonal of σ̂² (XᵀX)⁻¹ with σ̂² = SS_res / (n − p).
+    pub ci: Vec<f64>,
+    pub n: usize,
+}
+
+/// The least-squares fit of `y` on the regressors `x` (one row of regressors per value of
+/// `y`); None without a degree of freedom left (n ≤ p), when the rows differ in length, or
+/// when the regressors are collinear.
+pub fn multiple_fit(x: &[Vec<f64>], y: &[f64]) -> Option<MultipleFit> {
+    let n = y.len();
+    let k = x.first()?.len();
+    let p = k + 1;
+    if x.len() != n || n <= p || x.iter().any(|row| row.len() != k) {
+        return None;
+    }
+    let design = nalgebra::DMatrix::from_fn(n, p, |i, j| if j == 0 { 1.0 } else { x[i][j - 1] });
+    let y = nalgebra::DVector::from_column_slice(y);
+    let normal_inv = (design.transpose() * &design).try_inverse()?;
+    let b = &normal_inv * design.transpose() * &y;
+    let residual = &y - &design * &b;
+    let sigma2 = residual.norm_squared() / (n - p) as f64;
+    let t = t975(n - p);
+    Some(MultipleFit {
+        coefficients: b.iter().copied().collect(),
+        ci: (0..p).map(|j| t * (sigma2 * normal_inv[(j, j)]).sqrt()).collect(),
+        n,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -138,5 +174,31 @@ mod tests {
         assert!((f.r2 - 0.9).abs() < 1e-12 && f.n == 4);
         assert!(linear_fit(&[(1.0, 0.0), (1.0, 2.0)]).is_none());
         assert!(linear_fit(&[(1.0, 0.0)]).is_none());
+    }
+
+    #[test]
+    fn least_squares_plane_meets_the_line_and_its_standard_errors() {
+        // One regressor: the line above, se(slope)² = σ̂² / Sxx = (0.2 / 2) / 5 and
+        // se(intercept)² = σ̂² (1/n + x̄² / Sxx) = 0.1 (1/4 + 2.25 / 5), t(2) = 4.303.
+        let x: Vec<Vec<f64>> = (0..4).map(|i| vec![i as f64]).collect();
+        let f = multiple_fit(&x, &[0.0, 1.0, 1.0, 2.0]).unwrap();
+        assert!((f.coefficients[0] - 0.1).abs() < 1e-12 && (f.coefficients[1] - 0.6).abs() < 1e-12);
+        assert!((f.ci[1] - 4.303 * 0.02f64.sqrt()).abs() < 1e-12);
+        assert!((f.ci[0] - 4.303 * (0.1 * (0.25 + 0.45f64)).sqrt()).abs() < 1e-12);
+        // On the plane y = 1 + 2 a − 3 b: exact coefficients, zero intervals.
+        let x: Vec<Vec<f64>> = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (2.0, 1.0)]
+            .iter()
+            .map(|&(a, b)| vec![a, b])
+            .collect();
+        let y: Vec<f64> = x.iter().map(|r| 1.0 + 2.0 * r[0] - 3.0 * r[1]).collect();
+        let f = multiple_fit(&x, &y).unwrap();
+        for (b, want) in f.coefficients.iter().zip([1.0, 2.0, -3.0]) {
+            assert!((b - want).abs() < 1e-12, "{b} against {want}");
+        }
+        assert!(f.ci.iter().all(|c| c.abs() < 1e-6));
+        // Collinear regressors, or no degree of freedom left: no fit.
+        let collinear: Vec<Vec<f64>> = (0..5).map(|i| vec![i as f64, 2.0 * i as f64]).collect();
+        assert!(multiple_fit(&collinear, &[0.0, 1.0, 0.0, 1.0, 0.0]).is_none());
+        assert!(multiple_fit(&x[..3], &y[..3]).is_none());
     }
 }

@@ -24,7 +24,7 @@ use crate::analysis::{self, BottomProfile};
 use crate::experiment::run_folder::RunFolder;
 use crate::figure::{self, Series};
 use crate::scene::rubble::RubbleSpec;
-use crate::stats::{linear_fit, mean_and_range, mean_sd_ci, LinearFit};
+use crate::stats::{linear_fit, mean_and_range, mean_sd_ci, multiple_fit, LinearFit};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -123,24 +123,6 @@ fn percent_ci(v: &[f64]) -> String {
         percent(Some(m + ci)),
         v.len()
     )
-}
-
-/// The largest difference between the means of `groups` and the pooled sample sd within
-/// them; None without two groups that have values or without a degree of freedom within.
-fn between_and_within(groups: &[Vec<f64>]) -> Option<(f64, f64)> {
-    let have: Vec<&Vec<f64>> = groups.iter().filter(|g| !g.is_empty()).collect();
-    let n: usize = have.iter().map(|g| g.len()).sum();
-    if have.len() < 2 || n <= have.len() {
-        return None;
-    }
-    let means: Vec<f64> = have.iter().map(|g| g.iter().sum::<f64>() / g.len() as f64).collect();
-    let ss: f64 = have
-        .iter()
-        .zip(&means)
-        .map(|(g, m)| g.iter().map(|x| (x - m).powi(2)).sum::<f64>())
-        .sum();
-    let (_, lo, hi) = mean_and_range(&means);
-    Some((hi - lo, (ss / (n - have.len()) as f64).sqrt()))
 }
 
 /// Whether a mean with 95 % confidence half-width `ci` agrees with a reference value: the
@@ -324,9 +306,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
 }
 
-/// What the porosity paragraph groups a rubble by.
+/// What the porosity paragraphs group and fit a rubble by.
 struct Keel {
     porosity: f64,
+    h_m: f64,
     homogeneous: bool,
     resettled: bool,
     release_speed: Option<f64>,
@@ -377,6 +360,7 @@ fn rubbles_section(md: &mut String, m: &Manifest, base: &[&Run]) {
         );
         keels.push(Keel {
             porosity: s.porosity,
+            h_m: s.h_m,
             homogeneous: first.homogeneous(),
             resettled: s.settle.is_some(),
             release_speed: spec.map(|g| g.release_speed),
@@ -425,30 +409,55 @@ fn rubbles_section(md: &mut String, m: &Manifest, base: &[&Run]) {
             "By release speed, mixed rubbles as formed: {}.",
             by_speed.join("; ")
         );
-        let groups: Vec<Vec<f64>> = speeds
-            .iter()
-            .map(|&v| {
-                keels
-                    .iter()
-                    .filter(|k| !k.homogeneous && !k.resettled && k.release_speed == Some(v))
-                    .map(|k| k.porosity)
-                    .collect()
-            })
-            .collect();
-        if let Some((spread, sd)) = between_and_within(&groups) {
-            let _ = writeln!(
-                md,
-                "The means of the release speeds differ by up to {spread:.3}, against a pooled sd \
-                 of {sd:.3} between rubbles of one release speed: {}.",
-                if spread <= 2.0 * sd {
-                    "within twice the scatter between seeds, so the release velocity does not set the porosity here"
-                } else {
-                    "beyond twice the scatter between seeds"
-                }
-            );
-        }
     }
+    porosity_fit(md, &keels);
     let _ = writeln!(md);
+}
+
+/// What sets the porosity of the mixed rubbles punched as formed, where only the seed, the
+/// keel depth and the release velocity change: the least-squares plane η = a + b h + c v
+/// (h the keel depth, v the release speed; the spin rises with it), each coefficient with its
+/// 95 % CI, and the change of η each brings over the span the rubbles cover.
+fn porosity_fit(md: &mut String, keels: &[Keel]) {
+    let set: Vec<(&Keel, f64)> = keels
+        .iter()
+        .filter(|k| !k.homogeneous && !k.resettled)
+        .filter_map(|k| Some((k, k.release_speed?)))
+        .collect();
+    let x: Vec<Vec<f64>> = set.iter().map(|(k, v)| vec![k.h_m, *v]).collect();
+    let eta: Vec<f64> = set.iter().map(|(k, _)| k.porosity).collect();
+    let Some(fit) = multiple_fit(&x, &eta) else { return };
+    let span = |j: usize| {
+        let (_, lo, hi) = mean_and_range(&x.iter().map(|r| r[j]).collect::<Vec<_>>());
+        (lo, hi)
+    };
+    let effect = |j: usize, unit: &str, digits: usize| {
+        let (b, ci) = (fit.coefficients[j + 1], fit.ci[j + 1]);
+        let (lo, hi) = span(j);
+        format!(
+            "{b:+.4} per {unit} (95 % CI {:+.4} … {:+.4}), {:+.3} over {lo:.digits$} … {hi:.digits$} {unit}",
+            b - ci,
+            b + ci,
+            b * (hi - lo),
+        )
+    };
+    let measurable = |j: usize| fit.coefficients[j + 1].abs() > fit.ci[j + 1];
+    let verdict = match (measurable(0), measurable(1)) {
+        (true, false) => "the keel depth sets the porosity here; the effect of the release velocity is not resolved against the scatter between seeds",
+        (false, true) => "the release velocity sets the porosity here; the effect of the keel depth is not resolved against the scatter between seeds",
+        (true, true) => "both the keel depth and the release velocity set the porosity here",
+        (false, false) => "neither effect is resolved against the scatter between seeds",
+    };
+    let _ = writeln!(
+        md,
+        "Least-squares plane over the {} mixed rubbles punched as formed, η = {:.3} + b h + c v \
+         (h the keel depth, v the release speed, its spin rising with it): b = {}; c = {}. \
+         A coefficient whose CI excludes zero is an effect: {verdict}.",
+        fit.n,
+        fit.coefficients[0],
+        effect(0, "m", 2),
+        effect(1, "m/s", 1),
+    );
 }
 
 /// Table 2 on every rubble and on the mixed ones, and the rise with μ as paired differences.
@@ -1202,12 +1211,44 @@ mod tests {
     }
 
     #[test]
-    fn group_means_are_set_against_the_pooled_spread_within_groups() {
-        // Means 1 and 4 (3 apart); within: deviations ±1 and ±1, 0 → SS 4 over 5 − 2 dof.
-        let (spread, sd) = between_and_within(&[vec![0.0, 2.0], vec![3.0, 4.0, 5.0], vec![]]).unwrap();
-        assert!((spread - 3.0).abs() < 1e-12 && (sd - (4.0f64 / 3.0).sqrt()).abs() < 1e-12);
-        assert_eq!(between_and_within(&[vec![1.0], vec![2.0]]), None);
-        assert_eq!(between_and_within(&[vec![1.0, 2.0]]), None);
+    fn the_porosity_plane_names_the_effect_its_interval_shows() {
+        // η = 0.30 + 0.04 h with a ±0.002 wobble the release speed does not follow: the depth
+        // is an effect, the speed is not; homogeneous and re-settled rubbles stay out.
+        let keel = |h_m: f64, v: f64, wobble: f64| Keel {
+            porosity: 0.30 + 0.04 * h_m + wobble,
+            h_m,
+            homogeneous: false,
+            resettled: false,
+            release_speed: Some(v),
+        };
+        let mut keels = vec![
+            keel(1.5, 0.1, 0.002),
+            keel(2.0, 0.2, -0.002),
+            keel(2.5, 0.3, 0.002),
+            keel(3.0, 0.1, -0.002),
+            keel(3.5, 0.2, 0.002),
+            keel(4.0, 0.3, -0.002),
+        ];
+        keels.push(Keel {
+            homogeneous: true,
+            ..keel(2.0, 0.2, 0.1)
+        });
+        keels.push(Keel {
+            resettled: true,
+            ..keel(2.0, 0.2, 0.1)
+        });
+        let mut md = String::new();
+        porosity_fit(&mut md, &keels);
+        assert!(md.contains("over the 6 mixed rubbles"), "{md}");
+        assert!(
+            md.contains("the keel depth sets the porosity here; the effect of the release velocity is not"),
+            "{md}"
+        );
+        assert!(md.contains("over 1.50 … 4.00 m"), "{md}");
+        // Too few rubbles for a degree of freedom: no paragraph.
+        let mut md = String::new();
+        porosity_fit(&mut md, &keels[..3]);
+        assert!(md.is_empty());
     }
 
     #[test]
