@@ -134,7 +134,7 @@ fn porosity_fit(md: &mut String, keels: &[Keel]) {
         let (b, ci) = (fit.coefficients[j + 1], fit.ci[j + 1]);
         let (lo, hi) = span(j);
         format!(
-            "{b:+.4} per {unit} (95 % CI {:+.4} … {:+.4}), {:+.3} over {lo:.digits$} … {hi:.digits$} {unit}",
+            "{b:+.4} per {unit} (95 % CI {:+.4} … {:+.4}), {:+.4} over {lo:.digits$} … {hi:.digits$} {unit}",
             b - ci,
             b + ci,
             b * (hi - lo),
