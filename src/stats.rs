@@ -195,7 +195,9 @@ mod tests {
         for (b, want) in f.coefficients.iter().zip([1.0, 2.0, -3.0]) {
             assert!((b - want).abs() < 1e-12, "{b} against {want}");
         }
-        assert!(f.ci.iter().all(|c| c.abs() < 1e-6));
+        // The residuals are rounding (~1e-16), so σ̂ and every interval are of that order
+        // times t(2) = 4.303 and se factors of order 1: 1e-12 leaves four decades.
+        assert!(f.ci.iter().all(|c| c.abs() < 1e-12), "{:?}", f.ci);
         // Collinear regressors, or no degree of freedom left: no fit.
         let collinear: Vec<Vec<f64>> = (0..5).map(|i| vec![i as f64, 2.0 * i as f64]).collect();
         assert!(multiple_fit(&collinear, &[0.0, 1.0, 0.0, 1.0, 0.0]).is_none());

@@ -1,7 +1,7 @@
 //! Deformation of the configurations punched farthest (the reference's Figs. 16–18): mean
 //! keel-bottom profiles, compaction, failure angle and the δ at which F first reaches F_MAX.
 
-use super::{mean_pm, percent, percent_ci, write_svg, Finished, Manifest, Run, HALF_MM};
+use super::{mean_pm, percent, percent_ci, write_svg, Finished, Manifest, Run};
 use crate::analysis::BottomProfile;
 use crate::experiment::run_folder::RunFolder;
 use crate::figure::{self, Series};
@@ -9,6 +9,10 @@ use crate::stats::mean_sd_ci;
 use crate::sweep::table2_report::{self as t2, plural};
 use std::fmt::Write as _;
 use std::path::Path;
+
+/// Runs whose travel ends within this of the farthest (m) count as punched as far: half the
+/// default record interval.
+const HALF_MM: f64 = 5e-4;
 
 /// The threshold of the failure angle (method §4), for the text.
 const V_T_MM: f64 = 100.0;

@@ -38,10 +38,6 @@ use crate::sweep::table2_report::{self as t2, kpa, plural};
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Runs whose travel ends within this of the farthest (m) count as punched as far: half the
-/// default record interval.
-const HALF_MM: f64 = 5e-4;
-
 /// One finished native run as the study reads it.
 struct Run {
     /// The run with F_MAX, its plateau and τ_δ0 taken over the common travel.

@@ -14,6 +14,14 @@ struct Keel {
     release_speed: Option<f64>,
 }
 
+impl Keel {
+    /// Mixed blocks punched as the generation saved them: the set in which only the seed, the
+    /// keel depth and the release velocity change.
+    fn mixed_as_formed(&self) -> bool {
+        !self.homogeneous && !self.resettled
+    }
+}
+
 /// The rubbles: how each formed and its keel, and the porosity they span.
 pub(super) fn section(md: &mut String, m: &Manifest, base: &[&Run]) {
     let _ = writeln!(md, "## The rubbles\n");
@@ -99,7 +107,7 @@ pub(super) fn section(md: &mut String, m: &Manifest, base: &[&Run]) {
             .map(|&v| {
                 format!(
                     "{v} m/s: {}",
-                    group(&|k| !k.homogeneous && !k.resettled && k.release_speed == Some(v))
+                    group(&|k| k.mixed_as_formed() && k.release_speed == Some(v))
                 )
             })
             .collect();
@@ -120,7 +128,7 @@ pub(super) fn section(md: &mut String, m: &Manifest, base: &[&Run]) {
 fn porosity_fit(md: &mut String, keels: &[Keel]) {
     let set: Vec<(&Keel, f64)> = keels
         .iter()
-        .filter(|k| !k.homogeneous && !k.resettled)
+        .filter(|k| k.mixed_as_formed())
         .filter_map(|k| Some((k, k.release_speed?)))
         .collect();
     let x: Vec<Vec<f64>> = set.iter().map(|(k, v)| vec![k.h_m, *v]).collect();
