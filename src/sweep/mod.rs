@@ -87,10 +87,14 @@ pub const REPORTS: &[&str] = &[
     "none",
 ];
 
-/// A relative change as a signed percentage with one decimal ("–" if missing or not finite).
+/// A relative change as a signed percentage with one decimal ("–" if missing or not finite); a
+/// change that rounds to zero prints as "+0.0 %" whichever its sign.
 pub fn percent(e: Option<f64>) -> String {
     match e {
-        Some(e) if e.is_finite() => format!("{:+.1} %", 100.0 * e),
+        Some(e) if e.is_finite() => match format!("{:+.1}", 100.0 * e) {
+            s if s == "-0.0" => "+0.0 %".into(),
+            s => s + " %",
+        },
         _ => "–".into(),
     }
 }
@@ -901,6 +905,16 @@ pub fn write_results(path: &Path, rows: &[Finished]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn percent_is_signed_with_one_decimal_and_no_negative_zero() {
+        assert_eq!(percent(Some(0.0123)), "+1.2 %");
+        assert_eq!(percent(Some(-0.0456)), "-4.6 %");
+        assert_eq!(percent(Some(-0.0003)), "+0.0 %");
+        assert_eq!(percent(Some(0.0)), "+0.0 %");
+        assert_eq!(percent(None), "–");
+        assert_eq!(percent(Some(f64::NAN)), "–");
+    }
 
     #[test]
     fn overrides_replace_nested_keys_and_keep_the_rest() {
