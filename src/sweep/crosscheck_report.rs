@@ -595,7 +595,7 @@ fn quick_look_section(md: &mut String, pairs: &[Pair], mus: &[f64]) {
                 .filter(|p| p.mu == mu)
                 .filter_map(|p| p.f_ratio())
                 .collect();
-            (!v.is_empty()).then(|| format!("{:+.1} % at μ = {mu}", 100.0 * (mean_sd_ci(&v).0 - 1.0)))
+            (!v.is_empty()).then(|| format!("{} at μ = {mu}", percent(Some(mean_sd_ci(&v).0 - 1.0))))
         })
         .collect();
     let _ = writeln!(md, "\n## rapier as a quick look\n");
