@@ -6,7 +6,7 @@
 //! variants run by one engine), and the cost of each engine. Every number is read from the run
 //! folders of the sweep; the text around them is fixed.
 
-use super::{percent, punch_simulated_s, Finished, Manifest};
+use super::{percent, punch_simulated_s, signed, Finished, Manifest};
 use crate::experiment::run_folder::RunFolder;
 use crate::figure::{self, Series};
 use crate::stats::{mean_sd_ci, relative_change};
@@ -601,8 +601,8 @@ fn quick_look_section(md: &mut String, pairs: &[Pair], mus: &[f64]) {
     let _ = writeln!(md, "\n## rapier as a quick look\n");
     let _ = writeln!(
         md,
-        "Over the {} pairs rapier's F_MAX (and τ_δ0, on the same h_δ0) is {:+.1} % off the \
-         native one [95 % CI {:+.1} … {:+.1} %]: {}. Its cost against the native engine's, \
+        "Over the {} pairs rapier's F_MAX (and τ_δ0, on the same h_δ0) is {} % off the \
+         native one [95 % CI {} … {} %]: {}. Its cost against the native engine's, \
          both run back to back on one full-scale rubble by `benches/engines.sh`, is in \
          `validation/performance.md` (the cost table above mixes runs made by different \
          versions of keelsim on a machine shared with other work). Take it for a first look at a rubble or a \
@@ -610,9 +610,9 @@ fn quick_look_section(md: &mut String, pairs: &[Pair], mus: &[f64]) {
          the mean ratio for an estimate; take the native engine for values that enter Table 2, \
          where the bias is {} the {:.0} % a result may move by its numerics.\n",
         f.len(),
-        100.0 * (mean - 1.0),
-        100.0 * (mean - ci - 1.0),
-        100.0 * (mean + ci - 1.0),
+        signed(100.0 * (mean - 1.0), 1),
+        signed(100.0 * (mean - ci - 1.0), 1),
+        signed(100.0 * (mean + ci - 1.0), 1),
         per_mu.join(", "),
         if (mean - 1.0).abs() > NUMERICS_TOLERANCE {
             "larger than"

@@ -87,14 +87,21 @@ pub const REPORTS: &[&str] = &[
     "none",
 ];
 
+/// `x` with its sign and `decimals` decimals; a value that rounds to zero prints as "+0…"
+/// whichever its sign, so a report never shows "-0".
+pub fn signed(x: f64, decimals: usize) -> String {
+    let s = format!("{x:+.decimals$}");
+    match s.strip_prefix('-') {
+        Some(digits) if digits.bytes().all(|b| b == b'0' || b == b'.') => format!("+{digits}"),
+        _ => s,
+    }
+}
+
 /// A relative change as a signed percentage with one decimal ("–" if missing or not finite); a
 /// change that rounds to zero prints as "+0.0 %" whichever its sign.
 pub fn percent(e: Option<f64>) -> String {
     match e {
-        Some(e) if e.is_finite() => match format!("{:+.1}", 100.0 * e) {
-            s if s == "-0.0" => "+0.0 %".into(),
-            s => s + " %",
-        },
+        Some(e) if e.is_finite() => signed(100.0 * e, 1) + " %",
         _ => "–".into(),
     }
 }
@@ -905,6 +912,15 @@ pub fn write_results(path: &Path, rows: &[Finished]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn signed_keeps_the_sign_and_never_prints_negative_zero() {
+        assert_eq!(signed(-0.4, 0), "+0");
+        assert_eq!(signed(-0.6, 0), "-1");
+        assert_eq!(signed(-0.00004, 4), "+0.0000");
+        assert_eq!(signed(0.01234, 4), "+0.0123");
+        assert_eq!(signed(-12.5, 1), "-12.5");
+    }
 
     #[test]
     fn percent_is_signed_with_one_decimal_and_no_negative_zero() {

@@ -2,6 +2,7 @@
 
 use super::{mean_pm, Manifest, Run};
 use crate::stats::{mean_and_range, multiple_fit};
+use crate::sweep::signed;
 use crate::sweep::table2_report::plural;
 use std::fmt::Write as _;
 
@@ -142,10 +143,11 @@ fn porosity_fit(md: &mut String, keels: &[Keel]) {
         let (b, ci) = (fit.coefficients[j + 1], fit.ci[j + 1]);
         let (lo, hi) = span(j);
         format!(
-            "{b:+.4} per {unit} (95 % CI {:+.4} … {:+.4}), {:+.4} over {lo:.digits$} … {hi:.digits$} {unit}",
-            b - ci,
-            b + ci,
-            b * (hi - lo),
+            "{} per {unit} (95 % CI {} … {}), {} over {lo:.digits$} … {hi:.digits$} {unit}",
+            signed(b, 4),
+            signed(b - ci, 4),
+            signed(b + ci, 4),
+            signed(b * (hi - lo), 4),
         )
     };
     let measurable = |j: usize| fit.coefficients[j + 1].abs() > fit.ci[j + 1];

@@ -12,8 +12,11 @@ use std::path::Path;
 fn fit_text(fit: Option<LinearFit>, unit_x: &str) -> String {
     match fit {
         Some(f) => format!(
-            "{:.2} {:+.2} {unit_x} (R² = {:.2}, {} runs)",
-            f.intercept, f.slope, f.r2, f.n
+            "{:.2} {} {unit_x} (R² = {:.2}, {} runs)",
+            f.intercept,
+            crate::sweep::signed(f.slope, 2),
+            f.r2,
+            f.n
         ),
         None => "– (fewer than two runs)".into(),
     }
