@@ -90,9 +90,20 @@ pub const REPORTS: &[&str] = &[
 /// `x` with its sign and `decimals` decimals; a value that rounds to zero prints as "+0…"
 /// whichever its sign, so a report never shows "-0".
 pub fn signed(x: f64, decimals: usize) -> String {
-    let s = format!("{x:+.decimals$}");
+    let s = fixed(x, decimals);
+    if s.starts_with('-') {
+        s
+    } else {
+        format!("+{s}")
+    }
+}
+
+/// `x` with `decimals` decimals, a minus sign only where it is negative after rounding: a value
+/// that rounds to zero prints as "0…", never "-0…".
+pub fn fixed(x: f64, decimals: usize) -> String {
+    let s = format!("{x:.decimals$}");
     match s.strip_prefix('-') {
-        Some(digits) if digits.bytes().all(|b| b == b'0' || b == b'.') => format!("+{digits}"),
+        Some(digits) if digits.bytes().all(|b| b == b'0' || b == b'.') => digits.to_string(),
         _ => s,
     }
 }
@@ -920,6 +931,14 @@ mod tests {
         assert_eq!(signed(-0.00004, 4), "+0.0000");
         assert_eq!(signed(0.01234, 4), "+0.0123");
         assert_eq!(signed(-12.5, 1), "-12.5");
+    }
+
+    #[test]
+    fn fixed_prints_a_minus_only_for_a_negative_rounded_value() {
+        assert_eq!(fixed(-0.004, 2), "0.00");
+        assert_eq!(fixed(-0.006, 2), "-0.01");
+        assert_eq!(fixed(0.381, 3), "0.381");
+        assert_eq!(fixed(-10.81, 2), "-10.81");
     }
 
     #[test]

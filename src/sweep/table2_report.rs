@@ -3,7 +3,7 @@
 //! §6), and the reference's kind of pictures: F_MAX against h_δ0 with the F_α curves, τ_δ0
 //! against h_δ0 and against porosity. Every number is read from the sweep's run folders.
 
-use super::{Finished, Manifest};
+use super::{signed, Finished, Manifest};
 use crate::experiment::run_folder::RunFolder;
 use crate::figure::{self, Series};
 use crate::stats::mean_sd_ci;
@@ -22,7 +22,7 @@ pub(super) fn reference_at(mu: f64) -> Option<&'static (f64, f64, usize)> {
 /// a reference or a mean).
 pub(super) fn difference(mu: f64, mean: f64) -> String {
     match reference_at(mu) {
-        Some(r) if mean.is_finite() => super::signed(100.0 * (mean / r.1 - 1.0), 0) + " %",
+        Some(r) if mean.is_finite() => signed(100.0 * (mean / r.1 - 1.0), 0) + " %",
         _ => "–".into(),
     }
 }
@@ -209,7 +209,7 @@ fn change_with_mu_table(md: &mut String, changes: &[PairChange]) {
         }
     }
     let points = |a: Option<f64>, b: Option<f64>| match (a, b) {
-        (Some(a), Some(b)) if (b - a).is_finite() => super::signed(100.0 * (b - a), 1),
+        (Some(a), Some(b)) if (b - a).is_finite() => signed(100.0 * (b - a), 1),
         _ => "–".into(),
     };
     let mut rows = Vec::new();

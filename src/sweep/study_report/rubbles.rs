@@ -2,8 +2,8 @@
 
 use super::{mean_pm, Manifest, Run};
 use crate::stats::{mean_and_range, multiple_fit};
-use crate::sweep::signed;
 use crate::sweep::table2_report::plural;
+use crate::sweep::{fixed, signed};
 use std::fmt::Write as _;
 
 /// What the porosity paragraphs group and fit a rubble by.
@@ -159,11 +159,11 @@ fn porosity_fit(md: &mut String, keels: &[Keel]) {
     };
     let _ = writeln!(
         md,
-        "Least-squares plane over the {} mixed rubbles punched as formed, η = {:.3} + b h + c v \
+        "Least-squares plane over the {} mixed rubbles punched as formed, η = {} + b h + c v \
          (h the keel depth, v the release speed, its spin rising with it): b = {}; c = {}. \
          A coefficient whose CI excludes zero is an effect: {verdict}.",
         fit.n,
-        fit.coefficients[0],
+        fixed(fit.coefficients[0], 3),
         effect(0, "m", 2),
         effect(1, "m/s", 1),
     );

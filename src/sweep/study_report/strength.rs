@@ -5,6 +5,7 @@ use crate::analysis;
 use crate::figure::{self, Series};
 use crate::stats::{linear_fit, LinearFit};
 use crate::sweep::table2_report as t2;
+use crate::sweep::{fixed, signed};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -12,9 +13,9 @@ use std::path::Path;
 fn fit_text(fit: Option<LinearFit>, unit_x: &str) -> String {
     match fit {
         Some(f) => format!(
-            "{:.2} {} {unit_x} (R² = {:.2}, {} runs)",
-            f.intercept,
-            crate::sweep::signed(f.slope, 2),
+            "{} {} {unit_x} (R² = {:.2}, {} runs)",
+            fixed(f.intercept, 2),
+            signed(f.slope, 2),
             f.r2,
             f.n
         ),
