@@ -5,11 +5,11 @@
 mod common;
 
 use common::TINY_SWEEP;
+use keelsim::experiment::phase::Control;
 
 /// The tiny Table 2 ensemble (two rubbles, μ 0.1 and 0.3, an as-saved variant), also run on a
 /// SLURM cluster by tests/slurm/run.sh.
 const T2_MANIFEST: &str = include_str!("data/t2.toml");
-use keelsim::experiment::phase::Control;
 
 /// A fresh folder holding the tiny scenario (as `tiny.toml`) and the manifest `text` (as
 /// `NAME.toml`); returns the folder and the manifest's path.
