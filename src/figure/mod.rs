@@ -62,12 +62,17 @@ fn tick_label(v: f64) -> String {
     if v.abs() >= 1e5 {
         return format!("{v:e}");
     }
-    let s = format!("{v:.6}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.into()
+    let s = fixed(v, 6);
+    s.trim_end_matches('0').trim_end_matches('.').into()
+}
+
+/// `x` with `decimals` decimals, a minus sign only where it is negative after rounding: a value
+/// that rounds to zero prints as "0…", never "-0…" (tick labels and report figures alike).
+pub fn fixed(x: f64, decimals: usize) -> String {
+    let s = format!("{x:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(digits) if digits.bytes().all(|b| b == b'0' || b == b'.') => digits.to_string(),
+        _ => s,
     }
 }
 
@@ -135,6 +140,14 @@ fn texts(svg: &str) -> Vec<&str> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fixed_prints_a_minus_only_for_a_negative_rounded_value() {
+        assert_eq!(fixed(-0.004, 2), "0.00");
+        assert_eq!(fixed(-0.006, 2), "-0.01");
+        assert_eq!(fixed(0.381, 3), "0.381");
+        assert_eq!(fixed(-10.81, 2), "-10.81");
+    }
 
     #[test]
     fn tick_labels_are_short() {

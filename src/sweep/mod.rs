@@ -52,6 +52,7 @@ use crate::checkpoint;
 use crate::experiment::phase::Control;
 use crate::experiment::run_folder::RunFolder;
 use crate::experiment::{self, Plan};
+use crate::figure::fixed;
 use crate::report::Summary;
 use lock::Lease;
 pub use lock::CASE_LOCK;
@@ -95,16 +96,6 @@ pub fn signed(x: f64, decimals: usize) -> String {
         s
     } else {
         format!("+{s}")
-    }
-}
-
-/// `x` with `decimals` decimals, a minus sign only where it is negative after rounding: a value
-/// that rounds to zero prints as "0…", never "-0…".
-pub fn fixed(x: f64, decimals: usize) -> String {
-    let s = format!("{x:.decimals$}");
-    match s.strip_prefix('-') {
-        Some(digits) if digits.bytes().all(|b| b == b'0' || b == b'.') => digits.to_string(),
-        _ => s,
     }
 }
 
@@ -931,14 +922,6 @@ mod tests {
         assert_eq!(signed(-0.00004, 4), "+0.0000");
         assert_eq!(signed(0.01234, 4), "+0.0123");
         assert_eq!(signed(-12.5, 1), "-12.5");
-    }
-
-    #[test]
-    fn fixed_prints_a_minus_only_for_a_negative_rounded_value() {
-        assert_eq!(fixed(-0.004, 2), "0.00");
-        assert_eq!(fixed(-0.006, 2), "-0.01");
-        assert_eq!(fixed(0.381, 3), "0.381");
-        assert_eq!(fixed(-10.81, 2), "-10.81");
     }
 
     #[test]

@@ -1,9 +1,10 @@
 //! The rubbles of the study: how each formed, its keel, and what sets the porosity they span.
 
 use super::{mean_pm, Manifest, Run};
+use crate::figure::fixed;
 use crate::stats::{mean_and_range, multiple_fit};
+use crate::sweep::signed;
 use crate::sweep::table2_report::plural;
-use crate::sweep::{fixed, signed};
 use std::fmt::Write as _;
 
 /// What the porosity paragraphs group and fit a rubble by.

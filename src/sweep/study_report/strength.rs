@@ -2,10 +2,10 @@
 
 use super::{write_svg, Finished, Manifest, Run};
 use crate::analysis;
-use crate::figure::{self, Series};
+use crate::figure::{self, fixed, Series};
 use crate::stats::{linear_fit, LinearFit};
+use crate::sweep::signed;
 use crate::sweep::table2_report as t2;
-use crate::sweep::{fixed, signed};
 use std::fmt::Write as _;
 use std::path::Path;
 
