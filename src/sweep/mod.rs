@@ -108,6 +108,18 @@ pub fn percent(e: Option<f64>) -> String {
     }
 }
 
+/// Mean and sample sd over runs of one quantity, "mean ± sd" with `digits` decimals (the mean
+/// alone for one value, "–" for none); the mean goes through `figure::fixed`, so one that
+/// rounds to zero never prints as "-0…".
+pub fn mean_pm(v: &[f64], digits: usize) -> String {
+    let (m, sd, _) = crate::stats::mean_sd_ci(v);
+    match (m.is_finite(), sd.is_finite()) {
+        (true, true) => format!("{} ± {sd:.digits$}", fixed(m, digits)),
+        (true, false) => fixed(m, digits),
+        _ => "–".into(),
+    }
+}
+
 fn default_report() -> String {
     "none".into()
 }

@@ -6,7 +6,7 @@
 //! earlier group it differs from least, so that a change of how rubbles form can be set
 //! against the scatter between random rubbles.
 
-use super::{Manifest, RubbleEntry};
+use super::{mean_pm, Manifest, RubbleEntry};
 use crate::analysis::keel::KeelGeometry;
 use crate::experiment::generation::GenerationOutcome;
 use crate::experiment::run_folder::RunFolder;
@@ -79,22 +79,6 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
 
 /// How a rubble formed: Δt (s), penalty (N/m²) and release tries.
 type Formation = (f64, f64, u32);
-
-fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let (m, sd, _) = crate::stats::mean_sd_ci(v);
-    (m, sd)
-}
-
-fn pm(v: &[f64], scale: f64, digits: usize) -> String {
-    let (m, sd) = mean_sd(v);
-    if sd.is_finite() {
-        format!("{:.*} ± {:.*}", digits, m * scale, digits, sd * scale)
-    } else if m.is_finite() {
-        format!("{:.*}", digits, m * scale)
-    } else {
-        "–".into()
-    }
-}
 
 /// Generates what is missing (unless `run_missing` is false; with a non-empty `only`, just
 /// those rubbles) and writes `<root>/<name>.md` and `<root>/<name>_results.csv`.
@@ -223,11 +207,11 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
             md,
             "| {dt:e} | {s:e} | {tries} | {} | {} | {} | {} | {} | {} |",
             v.len(),
-            pm(&col(&|g| g.keel.h_m), 1.0, 3),
-            pm(&col(&|g| g.keel.h_delta0_m), 1.0, 3),
-            pm(&col(&|g| g.keel.porosity), 1.0, 3),
-            pm(&col(&|g| g.generation.steps as f64), 1.0, 0),
-            pm(&col(&|g| g.generation.wall_time_s), 1.0 / 60.0, 1),
+            mean_pm(&col(&|g| g.keel.h_m), 3),
+            mean_pm(&col(&|g| g.keel.h_delta0_m), 3),
+            mean_pm(&col(&|g| g.keel.porosity), 3),
+            mean_pm(&col(&|g| g.generation.steps as f64), 0),
+            mean_pm(&col(&|g| g.generation.wall_time_s / 60.0), 1),
         );
     }
     // Each later group against the earlier one it differs from in the fewest settings (the
@@ -250,7 +234,12 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
         if pairs.is_empty() {
             continue;
         }
-        let rel = |f: &dyn Fn(&Generated) -> f64| pairs.iter().map(|(a, b)| f(b) / f(a) - 1.0).collect::<Vec<_>>();
+        let percent_change = |f: &dyn Fn(&Generated) -> f64| {
+            pairs
+                .iter()
+                .map(|(a, b)| 100.0 * (f(b) / f(a) - 1.0))
+                .collect::<Vec<_>>()
+        };
         let diff = |f: &dyn Fn(&Generated) -> f64| pairs.iter().map(|(a, b)| f(b) - f(a)).collect::<Vec<_>>();
         let _ = writeln!(
             md,
@@ -259,10 +248,10 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
              steps {} %.",
             pairs.len(),
             if pairs.len() == 1 { "seed" } else { "seeds" },
-            pm(&rel(&|g| g.keel.h_m), 100.0, 1),
-            pm(&rel(&|g| g.keel.h_delta0_m), 100.0, 1),
-            pm(&diff(&|g| g.keel.porosity), 1.0, 3),
-            pm(&rel(&|g| g.generation.steps as f64), 100.0, 0),
+            mean_pm(&percent_change(&|g| g.keel.h_m), 1),
+            mean_pm(&percent_change(&|g| g.keel.h_delta0_m), 1),
+            mean_pm(&diff(&|g| g.keel.porosity), 3),
+            mean_pm(&percent_change(&|g| g.generation.steps as f64), 0),
         );
     }
     crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)

@@ -30,9 +30,8 @@ mod rubbles;
 mod strength;
 mod table2;
 
-use super::{percent, Finished, Manifest};
+use super::{mean_pm, percent, Finished, Manifest};
 use crate::analysis;
-use crate::figure::fixed;
 use crate::scene::rubble::RubbleSpec;
 use crate::stats::mean_sd_ci;
 use crate::sweep::table2_report::{self as t2, kpa, plural};
@@ -127,17 +126,6 @@ fn percent_ci(v: &[f64]) -> String {
         percent(Some(m + ci)),
         v.len()
     )
-}
-
-/// Mean and sample sd over runs of one quantity, "mean ± sd" with `digits` decimals; the mean
-/// goes through `figure::fixed`, so one that rounds to zero never prints as "-0…".
-fn mean_pm(v: &[f64], digits: usize) -> String {
-    let (m, sd, _) = mean_sd_ci(v);
-    match (m.is_finite(), sd.is_finite()) {
-        (true, true) => format!("{} ± {sd:.digits$}", fixed(m, digits)),
-        (true, false) => fixed(m, digits),
-        _ => "–".into(),
-    }
 }
 
 fn write_svg(root: &Path, m: &Manifest, md: &mut String, tag: &str, svg: Result<String, String>) -> Result<(), String> {
