@@ -145,15 +145,15 @@ enum Command {
         /// punches (of rubbles generated before).
         #[arg(long, value_enum, default_value_t = Stage::All)]
         stage: Stage,
-        /// Print the work of --stage, one --only entry per line in a fixed order (task N of
-        /// a job array runs line N: RUBBLE for the generate stage, RUBBLE/VARIANT/MU/ENGINE
-        /// otherwise), and run nothing.
+        /// Print the work of --stage (of --only, if given), one --only entry per line in a
+        /// fixed order (task N of a job array runs line N: RUBBLE for the generate stage,
+        /// RUBBLE/VARIANT/MU/ENGINE otherwise), and run nothing.
         #[arg(long, conflicts_with_all = ["report_only", "slurm"])]
         list: bool,
         /// Write SLURM batch scripts of this ensemble into DIR (a generation array, a punch
         /// array that waits for it, a report job, and submit.sh that submits all three), and
-        /// run nothing.
-        #[arg(long, value_name = "DIR", conflicts_with = "report_only")]
+        /// run nothing. The scripts cover the whole manifest, so --only is refused with it.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["report_only", "only"])]
         slurm: Option<PathBuf>,
         /// --slurm: the partition of the jobs.
         #[arg(long, requires = "slurm")]
@@ -228,13 +228,16 @@ fn main() -> ExitCode {
     }
     let signals = Signals {
         interrupt: Arc::new(AtomicBool::new(false)),
+        signalled: Arc::new(AtomicBool::new(false)),
         progress_every: Duration::from_secs_f64(cli.progress_every_s),
     };
     match run(cli.command, &signals) {
         Ok(()) => ExitCode::SUCCESS,
         // Stopped by a signal with its state saved: the message says how to go on, and the
-        // status tells a batch script to requeue (`sweep::slurm`).
-        Err(e) if signals.interrupt.load(Ordering::SeqCst) => {
+        // status tells a batch script to requeue (`sweep::slurm`). A sweep also raises the
+        // interrupt flag to stop its other jobs when a case fails for good: that failure
+        // must not be requeued, so only a signal received counts here.
+        Err(e) if signals.signalled.load(Ordering::SeqCst) => {
             eprintln!("keelsim: {e}");
             ExitCode::from(INTERRUPTED_EXIT)
         }
@@ -245,10 +248,12 @@ fn main() -> ExitCode {
     }
 }
 
-/// What the long phases share with `main`: the flag a signal sets, and how often progress
-/// lines come off a terminal.
+/// What the long phases share with `main`: the flag that stops them (set by a signal, or by a
+/// sweep whose case failed), whether a signal was received, and how often progress lines
+/// come off a terminal.
 struct Signals {
     interrupt: Arc<AtomicBool>,
+    signalled: Arc<AtomicBool>,
     progress_every: Duration,
 }
 
@@ -303,6 +308,7 @@ fn control(quiet: bool, signals: &Signals) -> Control {
         interrupt: signals.interrupt.clone(),
     };
     let flag = ctl.interrupt.clone();
+    let signalled = signals.signalled.clone();
     let first: std::sync::Mutex<Option<std::time::Instant>> = std::sync::Mutex::new(None);
     let _ = ctrlc::set_handler(move || {
         let mut first = first.lock().unwrap_or_else(|e| e.into_inner());
@@ -313,6 +319,7 @@ fn control(quiet: bool, signals: &Signals) -> Control {
         }
         if first.is_none() {
             *first = Some(std::time::Instant::now());
+            signalled.store(true, Ordering::SeqCst);
             flag.store(true, Ordering::SeqCst);
             eprintln!(
                 "\nkeelsim: interrupt or termination signal received: saving a checkpoint (another one, {} s or more later, quits at once)",
@@ -475,7 +482,7 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             quiet,
         } => {
             if list {
-                for line in keelsim::sweep::list(&manifest, stage).map_err(|e| anyhow::anyhow!(e))? {
+                for line in keelsim::sweep::list(&manifest, stage, &only).map_err(|e| anyhow::anyhow!(e))? {
                     outln!("{line}");
                 }
                 return Ok(());

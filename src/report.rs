@@ -71,12 +71,12 @@ pub struct Summary {
     pub delta0_m: f64,
     pub pool_side_m: f64,
     pub ice_volume_m3: f64,
-    pub generation: Option<crate::experiment::generation::GenerationOutcome>,
-    pub punch: Option<crate::experiment::punch::PunchOutcome>,
+    pub generation: Option<crate::experiment::GenerationOutcome>,
+    pub punch: Option<crate::experiment::PunchOutcome>,
     /// The re-settle before the punch (`experiment::settle_friction`), if it ran; the keel
     /// quantities are then those of the re-settled rubble.
     #[serde(default)]
-    pub settle: Option<crate::experiment::generation::GenerationOutcome>,
+    pub settle: Option<crate::experiment::GenerationOutcome>,
     /// μ of the rubble punched as it was saved (the μ it formed with, or re-settled at) (–).
     /// None in summaries written before it was recorded.
     #[serde(default)]

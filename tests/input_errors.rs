@@ -447,3 +447,228 @@ fn a_run_into_the_folder_of_an_earlier_run_needs_force() {
     assert_eq!(std::fs::read_to_string(dir.join("notes.md")).unwrap(), "mine");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A fresh folder for one test's files.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("keelsim_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A fresh folder holding the tiny scenario as `tiny.toml`.
+fn tiny_folder(name: &str) -> PathBuf {
+    let dir = scratch(name);
+    std::fs::write(dir.join("tiny.toml"), include_str!("data/tiny_sweep.toml")).unwrap();
+    dir
+}
+
+/// A folder holding the tiny scenario (`tiny.toml`) and the manifest `m.toml` of one rubble
+/// of it, with `rubble_keys` added to its entry; returns the folder and the manifest's path.
+fn tiny_manifest(name: &str, frictions: &str, rubble_keys: &str) -> (PathBuf, String) {
+    let dir = tiny_folder(name);
+    std::fs::write(
+        dir.join("m.toml"),
+        format!(
+            "name = \"m\"\nfrictions = {frictions}\n[[rubbles]]\nname = \"a\"\nscenario = \"tiny.toml\"\n{rubble_keys}"
+        ),
+    )
+    .unwrap();
+    let manifest = dir.join("m.toml").display().to_string();
+    (dir, manifest)
+}
+
+/// Exit 75 tells a batch script the state is saved and the task can be requeued: a sweep
+/// whose case can never succeed (its saved rubble is missing) stops its other jobs but must
+/// exit 1, or SLURM would requeue it for ever.
+#[test]
+fn a_sweep_case_that_fails_for_good_exits_1_not_the_requeue_status() {
+    let (dir, manifest) = tiny_manifest(
+        "sweep_missing_rubble",
+        "[0.1, 0.3]",
+        "rubble = \"no_such_rubble.json\"\n",
+    );
+    let (code, err) = keelsim(&["sweep", &manifest, "--jobs", "2", "--quiet"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("no_such_rubble.json"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Manifest, rubble and variant names become files and folders beside the manifest: one
+/// that would reach outside it is refused, naming the key.
+#[test]
+fn names_that_would_escape_the_manifests_folder_are_refused() {
+    let dir = tiny_folder("escaping_names");
+    let rubble = "[[rubbles]]\nname = \"a\"\nscenario = \"tiny.toml\"\n";
+    for (manifest, key, name) in [
+        (
+            format!("name = \"../../../tmp/x\"\nfrictions = [0.3]\n{rubble}"),
+            "name",
+            "../../../tmp/x",
+        ),
+        (
+            "name = \"m\"\nfrictions = [0.3]\n[[rubbles]]\nname = \"../../escape\"\nscenario = \"tiny.toml\"\n"
+                .to_string(),
+            "[[rubbles]] name",
+            "../../escape",
+        ),
+        (
+            format!("name = \"m\"\nfrictions = [0.3]\n{rubble}[[variants]]\nname = \"a/b\"\n"),
+            "[[variants]] name",
+            "a/b",
+        ),
+        (format!("name = \"..\"\nfrictions = [0.3]\n{rubble}"), "name", ".."),
+        (format!("name = \"\"\nfrictions = [0.3]\n{rubble}"), "name", ""),
+    ] {
+        std::fs::write(dir.join("m.toml"), &manifest).unwrap();
+        let m = dir.join("m.toml").display().to_string();
+        for args in [vec!["sweep", &m, "--report-only"], vec!["sweep", &m, "--list"]] {
+            let (code, err) = keelsim(&args);
+            assert_eq!(code, Some(1), "{name:?} must be refused: {err}");
+            assert!(
+                err.contains(&format!("{key} = {name:?}")) && err.contains("allowed"),
+                "{err}"
+            );
+        }
+    }
+    assert!(
+        !dir.join("runs").exists() && !dir.join("m.md").exists(),
+        "nothing was written"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A punch whose indenter cannot reach δ_max never ends: refused before any step, naming
+/// the key, the bound and the simulated time.
+#[test]
+fn a_punch_that_could_never_end_is_refused_before_any_step() {
+    let e = quick_with("speed_m_s = 0.05  ", "speed_m_s = 0.0  ");
+    assert!(
+        e.contains("indenter.speed_m_s") && e.contains("punch.delta_max_m"),
+        "{e}"
+    );
+    // Beyond the reach of a saved rubble (the quick case's keel is about 1.2 m deep), and of
+    // a fresh release, whose blocks only float up from where they start.
+    let dir = scratch("endless_punch");
+    let text = include_str!("../scenarios/quick.toml").replace("delta_max_m = 0.3", "delta_max_m = 1.0e6");
+    let file = dir.join("far.toml");
+    std::fs::write(&file, text).unwrap();
+    let file = file.display().to_string();
+    let out = dir.join("out").display().to_string();
+    for args in [
+        vec!["punch", &file, "--rubble", QUICK_RUBBLE, "--out", &out, "--quiet"],
+        vec!["run", &file, "--out", &out, "--quiet", "--force"],
+    ] {
+        let (code, err) = keelsim(&args);
+        assert_eq!(code, Some(1), "{args:?}: {err}");
+        for part in ["punch.delta_max_m", "1000000", "the rubble's reach", "s simulated"] {
+            assert!(err.contains(part), "{part:?} missing from: {err}");
+        }
+        assert!(
+            !dir.join("out").join("force.csv").exists() && !dir.join("out").join("generation.csv").exists(),
+            "no step was taken"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every section present is checked, whatever the run uses: `[rapier]` in a native run.
+#[test]
+fn a_bad_rapier_key_is_refused_in_a_native_run() {
+    let dir = scratch("bad_rapier");
+    for (key, value) in [("substeps", "0"), ("dt_s", "-1.0")] {
+        let text = format!(
+            "{}\n[rapier]\n{key} = {value}\n",
+            include_str!("../scenarios/raft_demo.toml")
+        );
+        let file = dir.join("r.toml");
+        std::fs::write(&file, text).unwrap();
+        let out = dir.join("out").display().to_string();
+        let (code, err) = keelsim(&[
+            "run",
+            &file.display().to_string(),
+            "--steps",
+            "1",
+            "--out",
+            &out,
+            "--quiet",
+        ]);
+        assert_eq!(code, Some(1), "rapier.{key} = {value}: {err}");
+        assert!(err.contains(&format!("rapier.{key}")), "{err}");
+        let q = format!(
+            "{}\n[rapier]\n{key} = {value}\n",
+            include_str!("../scenarios/quick.toml")
+        );
+        std::fs::write(dir.join("q.toml"), q).unwrap();
+        let (code, err) = keelsim(&[
+            "punch",
+            &format!("{}", dir.join("q.toml").display()),
+            "--rubble",
+            QUICK_RUBBLE,
+            "--out",
+            &out,
+            "--quiet",
+        ]);
+        assert_eq!(code, Some(1), "native punch with rapier.{key} = {value}: {err}");
+        assert!(err.contains(&format!("rapier.{key}")), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The cluster options go into `#SBATCH` lines: a time limit in none of SLURM's forms, or a
+/// name that would start a directive of its own, is refused and no script is written.
+#[test]
+fn cluster_options_that_would_write_other_directives_are_refused() {
+    let (dir, m) = tiny_manifest("slurm_options", "[0.3]", "");
+    let scripts = dir.join("slurm").display().to_string();
+    for (option, value) in [
+        ("--time", "abc"),
+        ("--time", "1:2:3:4"),
+        ("--account", "a\n#SBATCH --uid=0"),
+        ("--partition", "long queue"),
+        ("--sbatch", "--mem=8G\n#SBATCH --uid=0"),
+    ] {
+        let (code, err) = keelsim(&["sweep", &m, "--slurm", &scripts, &format!("{option}={value}")]);
+        assert_eq!(code, Some(1), "{option} {value:?}: {err}");
+        assert!(err.contains(option) && err.contains("allowed"), "{err}");
+        assert!(
+            !dir.join("slurm").join("punch.sbatch").exists(),
+            "no script was written"
+        );
+    }
+    let (code, err) = keelsim(&["sweep", &m, "--slurm", &scripts, "--time=1-12:00:00"]);
+    assert_eq!(code, Some(0), "{err}");
+    let script = std::fs::read_to_string(dir.join("slurm").join("punch.sbatch")).unwrap();
+    assert!(script.contains("#SBATCH --time=1-12:00:00\n"), "{script}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--list` lists what `--only` selects, and refuses what it does not know, as a run does.
+#[test]
+fn the_list_honours_only_and_refuses_an_unknown_name() {
+    let dir = tiny_folder("list_only");
+    std::fs::write(dir.join("t2.toml"), include_str!("data/t2.toml")).unwrap();
+    let m = dir.join("t2.toml").display().to_string();
+    let list = |only: &str, stage: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_keelsim"))
+            .args(["sweep", &m, "--list", "--stage", stage, "--only", only])
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, _, err) = list("zz", "all");
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("--only zz") && err.contains("no such rubble"), "{err}");
+    let (code, out, err) = list("b", "all");
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(out, "b/base/0.1/native\nb/base/0.3/native\n");
+    let (_, out, _) = list("a/as_saved", "punch");
+    assert_eq!(out, "a/as_saved/0.1/native\n");
+    let (_, out, _) = list("b/base/0.3", "generate");
+    assert_eq!(out, "b\n");
+    let _ = std::fs::remove_dir_all(&dir);
+}

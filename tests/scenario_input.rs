@@ -174,8 +174,10 @@ fn bad_rapier_numerics_name_the_key_and_what_is_allowed() {
 #[test]
 fn a_far_field_radius_inside_the_indenter_is_refused() {
     let text = |r: f64| {
-        GOOD.replace("[sheet]", "[sheet]\n[indenter]\ndiameter_m = 2.0\nbottom_y_m = -0.05")
-            + &format!("\n[punch]\nactive_radius_m = {r}\n")
+        GOOD.replace(
+            "[sheet]",
+            "[sheet]\n[indenter]\ndiameter_m = 2.0\nbottom_y_m = -0.05\nspeed_m_s = 0.05",
+        ) + &format!("\n[punch]\nactive_radius_m = {r}\n")
     };
     let settings = |r: f64| {
         Scenario::parse(&text(r), "case.toml")

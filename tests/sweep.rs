@@ -451,7 +451,7 @@ fn a_lock_of_another_host_is_held_until_its_lease_runs_out() {
 fn the_list_names_each_case_once_and_the_stages_split_the_work() {
     use keelsim::sweep::{list, run_stage, Stage};
     let (dir, manifest) = sweep_folder("st", T2_MANIFEST);
-    let cases = list(&manifest, Stage::Punch).unwrap();
+    let cases = list(&manifest, Stage::Punch, &[]).unwrap();
     assert_eq!(
         cases,
         [
@@ -462,7 +462,7 @@ fn the_list_names_each_case_once_and_the_stages_split_the_work() {
             "b/base/0.3/native"
         ]
     );
-    assert_eq!(list(&manifest, Stage::Generate).unwrap(), ["a", "b"]);
+    assert_eq!(list(&manifest, Stage::Generate, &[]).unwrap(), ["a", "b"]);
     let ctl = Control::default();
     let only = |o: &str| vec![o.to_string()];
     let e = run_stage(&manifest, &ctl, true, 1, &only(&cases[1]), Stage::Punch).unwrap_err();

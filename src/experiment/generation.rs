@@ -4,6 +4,7 @@
 //! saved. The same phase re-settles a saved rubble at a lower μ before a punch.
 
 use super::phase::{bar, checkpoint_or_stop, io, open_csv, Control, PhaseError, PhaseProgress};
+use super::record::GenerationOutcome;
 use super::run_folder::RunFolder;
 use crate::checkpoint::{self, SavedState};
 use crate::dynamics::Numerics;
@@ -12,7 +13,6 @@ use crate::scene::drag::WaterDrag;
 use crate::scene::BoundaryKind;
 use crate::settings::GenerationSettings;
 use crate::world::World;
-use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
@@ -48,16 +48,6 @@ fn generation_row(
     )
     .map_err(io)?;
     Ok(v)
-}
-
-/// Outcome of a generation.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct GenerationOutcome {
-    pub simulated_time: f64,
-    pub steps: u64,
-    pub wall_time_s: f64,
-    pub settled: bool,
-    pub final_rms_speed: f64,
 }
 
 /// Lets the blocks float up under the sheet (with water drag) until the rubble has settled:

@@ -4,12 +4,13 @@
 //!
 //! Its phases: [`generation`] (and the re-settle before a punch), [`punch`](mod@punch) (by the native
 //! engine, or by the rapier model of [`crosscheck`]), and what they share, [`phase`] (run
-//! control, checkpoints, records).
+//! control, checkpoints), with the [`record`]s they keep below them all.
 
 pub mod crosscheck;
 pub mod generation;
 pub mod phase;
 pub mod punch;
+pub mod record;
 pub mod run_folder;
 pub mod setup;
 
@@ -17,29 +18,13 @@ use crate::checkpoint::{self, SavedState};
 use crate::scenario::LoadError;
 use crate::world::World;
 use crosscheck::RapierScene;
-use generation::{generate, GenerationOutcome};
+use generation::generate;
 use phase::{adopt_boundaries, adopt_numerics, Control, PhaseError, PhaseProgress};
-use punch::{punch, PunchEngine, PunchOutcome};
+use punch::{punch, PunchEngine};
+pub use record::{ExperimentRecord, GenerationOutcome, Plan, PunchOutcome};
 use run_folder::RunFolder;
-use serde::{Deserialize, Serialize};
 use setup::Setup;
 use std::path::{Path, PathBuf};
-
-/// What a run folder is for.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub enum Plan {
-    /// Generate a rubble and stop (`keelsim generate`).
-    Generate,
-    /// Punch a saved rubble (`keelsim punch`).
-    Punch { rubble: PathBuf, friction: Option<f64> },
-    /// Generate, then punch (`keelsim run` on a scenario with `[rubble]` and `[punch]`).
-    Full,
-    /// Punch a saved rubble with the rapier model (`keelsim punch --engine rapier`). Not resumable from a
-    /// checkpoint: `keelsim resume` on it starts the punch over. Below the rubble's μ the rubble
-    /// first re-settles with the native engine, as for a native punch, so that both engines
-    /// start from the same rubble.
-    Crosscheck { rubble: PathBuf, friction: Option<f64> },
-}
 
 /// Any failure of an experiment.
 #[derive(Debug, thiserror::Error)]
@@ -50,28 +35,6 @@ pub enum ExperimentError {
     Phase(#[from] PhaseError),
     #[error("{0}")]
     Other(String),
-}
-
-/// What the phases did.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct ExperimentRecord {
-    pub scenario: String,
-    pub generation: Option<GenerationOutcome>,
-    pub punch: Option<PunchOutcome>,
-    pub rubble: Option<PathBuf>,
-    /// The engine of the punch: "native", or "rapier" with its numerics.
-    #[serde(default)]
-    pub engine: Option<String>,
-    #[serde(default)]
-    pub rapier: Option<crate::settings::RapierSettings>,
-    /// The generated rubble's keel (h, h_δ0, porosity), where the scenario has a pool and an
-    /// indenter to measure it by.
-    #[serde(default)]
-    pub keel: Option<crate::analysis::keel::KeelGeometry>,
-    /// The re-settle before the punch (`settle_friction`), when it ran: the
-    /// punch's rubble is then `<run>/settle/rubble.json`.
-    #[serde(default)]
-    pub settle: Option<GenerationOutcome>,
 }
 
 fn other(e: impl std::fmt::Display) -> ExperimentError {
@@ -323,7 +286,11 @@ fn continue_plan(
         let (mut world, resume_progress) = if in_phase("generation") {
             (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
         } else {
-            (setup.build()?, None)
+            let w = setup.build()?;
+            if matches!(plan, Plan::Full) {
+                setup.check_reach(&w)?;
+            }
+            (w, None)
         };
         for w in &world.warnings {
             eprintln!("keelsim: {w}");
@@ -356,6 +323,7 @@ fn continue_plan(
             let mut w = SavedState::load(&source).map_err(other)?.restore().map_err(other)?;
             let wanted = setup.boundaries(w.numerics.polygon_sides)?;
             let changes = adopt_boundaries(&mut w, &wanted).map_err(|e| other(format!("{name}: {e}")))?;
+            setup.check_reach(&w)?;
             if !changes.is_empty() {
                 eprintln!(
                     "keelsim: the punch takes these from the scenario, not from the saved rubble {}: {}",

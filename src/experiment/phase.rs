@@ -5,7 +5,7 @@
 //! Each phase can be checkpointed, interrupted (a signal) and resumed, and continues bitwise
 //! as an uninterrupted run would.
 
-use super::punch::PunchAccumulator;
+use super::record::PunchAccumulator;
 use super::run_folder::RunFolder;
 use crate::checkpoint::{self, SavedState};
 use crate::dynamics::Numerics;

@@ -4,9 +4,9 @@
 //! (`PunchEngine`).
 
 use super::phase::{bar, checkpoint_or_stop, io, open_csv, Control, PhaseError, PhaseProgress};
+use super::record::PunchOutcome;
 use super::run_folder::RunFolder;
 use crate::checkpoint;
-use crate::dynamics::Numerics;
 use crate::output::{centroids, vtk_series_text, write_vtk_boundaries, write_vtk_mesh};
 use crate::scene::BoundaryKind;
 use crate::settings::PunchSettings;
@@ -29,27 +29,6 @@ pub fn far_field_mask(w: &World, radius: f64) -> Vec<bool> {
         .collect()
 }
 
-/// Running sums of the open force-record interval and the next δ thresholds.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct PunchAccumulator {
-    pub sum_indenter: f64,
-    pub sum_sheet: f64,
-    pub sum_walls: f64,
-    pub samples: u64,
-    pub next_record: usize,
-    pub next_snapshot: usize,
-    pub next_field: usize,
-    /// Face–element clippings done by the native contact kernel so far (its work, counted
-    /// the same on any machine; 0 for the rapier model).
-    #[serde(default)]
-    pub element_pair_tests: u64,
-    /// The VTK snapshots written so far and their simulated times.
-    pub snapshots: Vec<(String, f64)>,
-    /// Block centroids when the punch started: the reference of the snapshots' displacements.
-    #[serde(default)]
-    pub reference_centroids: Vec<[f64; 3]>,
-}
-
 /// The boundaries' snapshot beside the blocks' snapshot `name` (`punch_100mm.vtk` →
 /// `punch_100mm_boundaries.vtk`).
 fn boundaries_of(name: &str) -> String {
@@ -63,28 +42,6 @@ pub struct PoseSample {
     pub time: f64,
     /// World vertices of every block, flattened per block.
     pub vertices: Vec<Vec<[f64; 3]>>,
-}
-
-/// Outcome of a punch.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct PunchOutcome {
-    pub start_time: f64,
-    pub steps: u64,
-    pub wall_time_s: f64,
-    pub friction: f64,
-    /// The native numerics of the punch (absent in records written before it was kept).
-    #[serde(default)]
-    pub numerics: Option<Numerics>,
-    /// `punch.active_radius_m` and the number of blocks it held fixed.
-    #[serde(default)]
-    pub active_radius_m: Option<f64>,
-    #[serde(default)]
-    pub fixed_blocks: usize,
-    /// Face–element clippings of the native contact kernel over the punch: the work of the
-    /// punch independent of the machine and its load (0 for rapier and for records written
-    /// before it was counted).
-    #[serde(default)]
-    pub element_pair_tests: u64,
 }
 
 /// World vertices of every block.

@@ -9,8 +9,7 @@
 //! rubble re-settles first does so in the subfolder `settle/`, itself a generation folder,
 //! which names in `reused_from.txt` the run it was copied from if a sweep copied it.
 
-use super::generation::GenerationOutcome;
-use super::ExperimentRecord;
+use super::record::{ExperimentRecord, GenerationOutcome};
 use crate::checkpoint::{self, SavedState};
 use std::path::{Path, PathBuf};
 

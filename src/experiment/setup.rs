@@ -3,7 +3,7 @@
 //! the scenario again, and an override passes the same rules as the scenario key it stands
 //! for (an error names both).
 
-use super::Plan;
+use super::record::Plan;
 use crate::analysis::keel::KeelScene;
 use crate::dynamics::Numerics;
 use crate::scenario::{LoadError, Scenario, ScenarioError};
@@ -99,10 +99,10 @@ impl Setup {
             }
             p
         };
-        let rapier = match plan {
-            Plan::Crosscheck { .. } => Some(scenario.rapier_settings(name).map_err(named)?),
-            _ => None,
-        };
+        // `[rapier]` is checked whichever engine runs: a bad key is refused now, not in a
+        // later cross-check of the same scenario.
+        let rapier_settings = scenario.rapier_settings(name).map_err(named)?;
+        let rapier = matches!(plan, Plan::Crosscheck { .. }).then_some(rapier_settings);
         let keel_scene = scenario.keel_scene(name).ok();
         Ok(Setup {
             name: name.to_string(),
@@ -132,9 +132,52 @@ impl Setup {
         Ok(self.scenario.boundaries(&self.name, &numerics)?)
     }
 
+    /// Refuses a `punch.delta_max_m` beyond the reach of the rubble `w` about to be punched
+    /// (a saved rubble, or a fresh release, whose blocks only float up from where they start):
+    /// an indenter whose bottom would pass below every block has nothing left to push. The
+    /// error names the bound and the simulated time the punch would take.
+    pub fn check_reach(&self, w: &World) -> Result<(), LoadError> {
+        let Some(p) = &self.punch else { return Ok(()) };
+        let Some((bottom_y0, motion)) = w.boundaries.iter().find_map(|b| match &b.kind {
+            crate::scene::BoundaryKind::Indenter { bottom_y0, motion, .. } => Some((*bottom_y0, *motion)),
+            _ => None,
+        }) else {
+            return Ok(());
+        };
+        let lowest = (0..w.bodies.len())
+            .flat_map(|j| w.block_vertices(j).iter().map(|v| v.y))
+            .fold(f64::INFINITY, f64::min);
+        let reach = bottom_y0 - lowest;
+        if p.delta_max <= reach {
+            return Ok(());
+        }
+        Err(ScenarioError {
+            file: self.name.clone(),
+            key: "punch.delta_max_m".into(),
+            value: p.delta_max.to_string(),
+            allowed: format!(
+                "must be at most {reach:.3} m, the rubble's reach: its lowest block lies {reach:.3} m below the indenter's bottom (the punch would take {:.4e} s simulated at indenter.speed_m_s = {})",
+                punch_duration_s(p.delta_max, motion.speed, motion.acceleration),
+                motion.speed
+            ),
+        }
+        .into())
+    }
+
     /// A fresh world of the scenario (blocks laid out for release, or as listed).
     pub fn build(&self) -> Result<World, LoadError> {
         Ok(self.scenario.build(&self.name)?.0)
+    }
+}
+
+/// Simulated time (s) the indenter takes to be pushed `delta` (m) from rest at `acceleration`
+/// (m/s²) up to `speed` (m/s) (`IndenterMotion`).
+pub fn punch_duration_s(delta: f64, speed: f64, acceleration: f64) -> f64 {
+    let ramp = speed * speed / (2.0 * acceleration);
+    if delta <= ramp {
+        (2.0 * delta / acceleration).sqrt()
+    } else {
+        speed / acceleration + (delta - ramp) / speed
     }
 }
 

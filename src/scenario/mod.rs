@@ -707,6 +707,16 @@ impl Scenario {
             None => None,
         };
         let delta_max = c.positive("punch.delta_max_m", p.delta_max_m.unwrap_or(0.7))?;
+        let speed = self.indenter.as_ref().and_then(|i| i.speed_m_s).unwrap_or(0.0);
+        if speed == 0.0 {
+            return Err(c.err(
+                "indenter.speed_m_s",
+                speed,
+                &format!(
+                    "must be > 0 with [punch]: an indenter held still never reaches punch.delta_max_m = {delta_max}"
+                ),
+            ));
+        }
         let field_deltas = p.field_deltas_m.clone().unwrap_or_else(|| vec![0.1, 0.3, 0.5, 0.7]);
         for (i, d) in field_deltas.iter().enumerate() {
             if !(d.is_finite() && *d > 0.0 && *d <= delta_max) {
@@ -823,6 +833,9 @@ impl Scenario {
     pub fn build(&self, file: &str) -> Result<(World, RunSettings), LoadError> {
         let physics = self.physics(file)?;
         let numerics = self.numerics(file)?;
+        // Every section present is checked, whatever this run uses of it.
+        self.punch_settings(file)?;
+        self.rapier_settings(file)?;
         let boundaries = self.boundaries(file, &numerics)?;
         let mut setup_note = None;
         let (shapes, inits) = match self.generation(file, &physics)? {

@@ -33,7 +33,9 @@
 //! overrides = { rapier = { dt_s = 1.0e-3, substeps = 16 } }
 //! ```
 //! Run folders: `<manifest dir>/runs/<rubble>/generate` and
-//! `<manifest dir>/runs/<rubble>/<engine>-<variant>-mu<μ>`.
+//! `<manifest dir>/runs/<rubble>/<engine>-<variant>-mu<μ>`; so the manifest's, the rubbles'
+//! and the variants' names are identifiers (ASCII letters, digits, `_`, `-`, `.`; no `/`,
+//! no `..`).
 //!
 //! On a cluster the work splits in two [`Stage`]s, generations then punches, each a list of
 //! `--only` entries ([`list`]) that a job array runs one per task ([`slurm`]); the folders
@@ -118,6 +120,20 @@ pub fn mean_pm(v: &[f64], digits: usize) -> String {
         (true, false) => fixed(m, digits),
         _ => "–".into(),
     }
+}
+
+/// Manifest, rubble and variant names become file and folder names beside the manifest
+/// (`<name>.md`, `runs/<rubble>/<engine>-<variant>-mu<μ>`), so each is an identifier: ASCII
+/// letters, digits, `_`, `-` and `.`, neither empty nor `.` or `..`, so that no name reaches
+/// outside the manifest's folder.
+fn check_identifier(file: &impl std::fmt::Display, key: &str, name: &str) -> Result<(), String> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+    if name.is_empty() || name == "." || name == ".." || name.contains("..") || !name.chars().all(allowed) {
+        return Err(format!(
+            "{file}: {key} = {name:?}: allowed are ASCII letters, digits, '_', '-' and '.' (no '/', no \"..\"), since the name becomes a file or folder beside the manifest"
+        ));
+    }
+    Ok(())
 }
 
 fn default_report() -> String {
@@ -266,6 +282,13 @@ impl Manifest {
                     ));
                 }
             }
+        }
+        check_identifier(&f, "name", &m.name)?;
+        for r in &m.rubbles {
+            check_identifier(&f, "[[rubbles]] name", &r.name)?;
+        }
+        for v in &m.variants {
+            check_identifier(&f, "[[variants]] name", &v.name)?;
         }
         let mut names: Vec<&str> = m.rubbles.iter().map(|r| r.name.as_str()).collect();
         names.sort();
@@ -517,21 +540,34 @@ impl Case {
 /// MANIFEST --list`), so that task N of a job array runs line N: for [`Stage::Generate`]
 /// the rubbles to generate (`RUBBLE`: those of the manifest's cases, or every rubble of a
 /// generations-only manifest, without a saved `rubble`); otherwise every case
-/// (`RUBBLE/VARIANT/MU/ENGINE`). The list does not depend on what is finished.
-pub fn list(manifest_path: &Path, stage: Stage) -> Result<Vec<String>, String> {
+/// (`RUBBLE/VARIANT/MU/ENGINE`). A non-empty `only` keeps what its entries select (an
+/// entry that selects nothing is refused, as in [`run_stage`]). The list does not depend on
+/// what is finished.
+pub fn list(manifest_path: &Path, stage: Stage, only: &[String]) -> Result<Vec<String>, String> {
     let m = Manifest::load(manifest_path)?;
     let root = manifest_path.parent().unwrap_or(Path::new("."));
     let cases = m.cases(root);
+    let only = only
+        .iter()
+        .map(|o| Selection::parse(o, &m, &cases, manifest_path))
+        .collect::<Result<Vec<_>, _>>()?;
+    let selected = |c: &Case| only.is_empty() || only.iter().any(|s| s.selects(c));
     Ok(match stage {
         Stage::Generate => m
             .rubbles
             .iter()
             .filter(|r| r.rubble.is_none())
-            .filter(|r| m.report == "rubbles" || cases.iter().any(|c| c.rubble == r.name))
+            .filter(|r| {
+                if m.report == "rubbles" {
+                    only.is_empty() || only.iter().any(|s| s.rubble == r.name)
+                } else {
+                    cases.iter().any(|c| c.rubble == r.name && selected(c))
+                }
+            })
             .map(|r| r.name.clone())
             .collect(),
         Stage::All | Stage::Punch if m.report == "rubbles" => Vec::new(),
-        Stage::All | Stage::Punch => cases.iter().map(Case::selection).collect(),
+        Stage::All | Stage::Punch => cases.iter().filter(|c| selected(c)).map(Case::selection).collect(),
     })
 }
 

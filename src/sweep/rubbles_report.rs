@@ -8,8 +8,8 @@
 
 use super::{mean_pm, Manifest, RubbleEntry};
 use crate::analysis::keel::KeelGeometry;
-use crate::experiment::generation::GenerationOutcome;
 use crate::experiment::run_folder::RunFolder;
+use crate::experiment::GenerationOutcome;
 use crate::scenario::Scenario;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -33,6 +33,54 @@ pub struct Options {
     pub extra: Vec<String>,
 }
 
+impl Options {
+    /// Refuses what would not reach `sbatch` as one directive of the user's meaning: a
+    /// `--time` not in one of SLURM's forms, a partition or account with whitespace or a
+    /// control character, an `--sbatch` option with a control character (a newline would
+    /// start a directive of its own).
+    pub fn check(&self) -> Result<(), String> {
+        if let Some(t) = &self.time {
+            if !is_slurm_time(t) {
+                return Err(format!(
+                    "--time {t:?}: allowed are SLURM's forms MINUTES, MINUTES:SECONDS, HOURS:MINUTES:SECONDS, DAYS-HOURS, DAYS-HOURS:MINUTES, DAYS-HOURS:MINUTES:SECONDS (whole numbers, e.g. 90 or 02:00:00 or 1-12), or UNLIMITED"
+                ));
+            }
+        }
+        for (option, value) in [("--partition", &self.partition), ("--account", &self.account)] {
+            if let Some(v) = value {
+                if v.is_empty() || v.chars().any(|c| c.is_whitespace() || c.is_control()) {
+                    return Err(format!(
+                        "{option} {v:?}: a name without whitespace or control characters is allowed"
+                    ));
+                }
+            }
+        }
+        for e in &self.extra {
+            if e.trim().is_empty() || e.chars().any(char::is_control) {
+                return Err(format!(
+                    "--sbatch {e:?}: one #SBATCH option without control characters (a newline among them) is allowed; repeat --sbatch for another"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Whether `t` is a time limit in one of SLURM's forms: `M`, `M:S`, `H:M:S`, `D-H`, `D-H:M`,
+/// `D-H:M:S` (whole numbers), or `UNLIMITED` / `INFINITE`.
+fn is_slurm_time(t: &str) -> bool {
+    if t == "UNLIMITED" || t == "INFINITE" {
+        return true;
+    }
+    let number = |s: &str| !s.is_empty() && s.len() <= 9 && s.bytes().all(|b| b.is_ascii_digit());
+    let (days, rest) = match t.split_once('-') {
+        Some((d, rest)) => (Some(d), rest),
+        None => (None, t),
+    };
+    let fields: Vec<&str> = rest.split(':').collect();
+    days.is_none_or(number) && fields.len() <= 3 && fields.iter().all(|f| number(f))
+}
+
 /// The scripts written, and their tasks.
 #[derive(Debug)]
 pub struct Written {
@@ -121,10 +169,11 @@ exit "$status"
 /// Writes `generate.sbatch`, `punch.sbatch`, `report.sbatch` and `submit.sh` into `dir`
 /// for the manifest at `manifest_path`, run by the keelsim at `keelsim`.
 pub fn write(manifest_path: &Path, dir: &Path, keelsim: &Path, o: &Options) -> Result<Written, String> {
+    o.check()?;
     let m = Manifest::load(manifest_path)?;
     let manifest = std::fs::canonicalize(manifest_path).map_err(|e| format!("{}: {e}", manifest_path.display()))?;
-    let generations = list(&manifest, Stage::Generate)?.len();
-    let punches = list(&manifest, Stage::Punch)?.len();
+    let generations = list(&manifest, Stage::Generate, &[])?.len();
+    let punches = list(&manifest, Stage::Punch, &[])?.len();
     std::fs::create_dir_all(dir.join("logs")).map_err(|e| format!("{}: {e}", dir.display()))?;
     let dir = std::fs::canonicalize(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let logs = dir.join("logs");
@@ -192,6 +241,53 @@ mod tests {
     fn a_word_with_quotes_reaches_the_shell_as_written() {
         assert_eq!(quoted("a b"), "'a b'");
         assert_eq!(quoted("it's"), r"'it'\''s'");
+    }
+
+    #[test]
+    fn time_limits_in_slurms_forms_pass_and_others_are_refused() {
+        for t in ["90", "90:30", "02:00:00", "1-12", "1-12:30", "1-12:30:00", "UNLIMITED"] {
+            assert!(is_slurm_time(t), "{t} is one of SLURM's forms");
+        }
+        for t in [
+            "",
+            "abc",
+            "1:2:3:4",
+            "1-",
+            "-1",
+            "1-2-3",
+            "1:",
+            "1.5",
+            "1 h",
+            "1-2:3:4:5",
+            "02:00:00\n",
+        ] {
+            assert!(!is_slurm_time(t), "{t:?} is none of SLURM's forms");
+        }
+    }
+
+    #[test]
+    fn options_that_would_write_directives_of_their_own_are_refused() {
+        let with = |f: &dyn Fn(&mut Options)| {
+            let mut o = Options {
+                cpus_per_task: 1,
+                ..Options::default()
+            };
+            f(&mut o);
+            o.check()
+        };
+        assert!(with(&|o| o.time = Some("abc".into()))
+            .unwrap_err()
+            .contains("--time \"abc\""));
+        let e = with(&|o| o.account = Some("a\n#SBATCH --uid=0".into())).unwrap_err();
+        assert!(e.starts_with("--account"), "{e}");
+        assert!(with(&|o| o.partition = Some("long queue".into())).is_err());
+        assert!(with(&|o| o.extra = vec!["--mem=8G\n#SBATCH --uid=0".into()]).is_err());
+        with(&|o| {
+            o.time = Some("1-00:00:00".into());
+            o.partition = Some("short".into());
+            o.extra = vec!["--mem=8G".into()];
+        })
+        .expect("ordinary options pass");
     }
 
     #[test]

@@ -691,7 +691,7 @@ fn punch_duration_s(dir: &Path, start_time: f64) -> Option<f64> {
 
 /// The generation record of rubble entry `r`: from its generation folder, or for a given rubble
 /// from the run folder the rubble was saved in.
-fn generation_of(root: &Path, r: &super::RubbleEntry) -> Option<crate::experiment::generation::GenerationOutcome> {
+fn generation_of(root: &Path, r: &super::RubbleEntry) -> Option<crate::experiment::GenerationOutcome> {
     RunFolder::new(super::rubbles_report::generate_dir(root, r))
         .read_record()
         .ok()?

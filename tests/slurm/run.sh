@@ -5,7 +5,8 @@
 #  - the results table and the report equal those of a local `keelsim sweep` of the same
 #    manifest byte for byte (the table's wall-time columns aside: they measure the machine);
 #  - a punch task sent SIGTERM (as SLURM does two minutes before a time limit) saves its state,
-#    is requeued, resumes, and ends with the force record of the uninterrupted run, bit for bit.
+#    is requeued, resumes, and ends with the force record of the uninterrupted run, bit for bit;
+#  - a punch task whose case can never succeed (a missing saved rubble) ends FAILED, not requeued.
 # The daemons are stopped by their process ids at the end, whatever the result.
 # Needs root (slurmd) and Debian's slurm-wlm and munge (.ci/run installs them).
 # Usage: tests/slurm/run.sh   (KEELSIM=path/to/keelsim to test another build)
@@ -145,4 +146,26 @@ machine_free() {
 diff <(machine_free "$work/local/t2_results.csv") <(machine_free "$ens/t2_results.csv") \
   || fail "the results table differs from the local one"
 [ "$(wc -l < "$ens/t2_results.csv")" -eq 6 ] || fail "the results table does not list 5 cases"
-say "passed: the SLURM ensemble equals the local one, and the requeued punch resumed bit for bit"
+
+# 6. A case that can never succeed (its saved rubble is missing) ends FAILED: exit status 75
+#    asks for a requeue, and only a signal with the state saved may give it.
+bad="$work/bad"
+mkdir -p "$bad"
+cp "$root/tests/data/tiny_sweep.toml" "$bad/tiny.toml"
+printf 'name = "bad"\nfrictions = [0.3]\n[[rubbles]]\nname = "a"\nscenario = "tiny.toml"\nrubble = "no_such_rubble.json"\n' > "$bad/bad.toml"
+"$keelsim" sweep "$bad/bad.toml" --slurm "$work/slurm_bad" --cpus-per-task 1 --time 10
+submitted=$(sh "$work/slurm_bad/submit.sh")
+echo "$submitted"
+bad_punch=$(job_of "punch array")
+[ -n "$bad_punch" ] || fail "submit.sh of the failing ensemble named no punch array"
+for _ in $(seq 240); do
+  [ -z "$(squeue -h -j "$bad_punch" 2>/dev/null)" ] && break
+  sleep 0.5
+done
+[ -z "$(squeue -h -j "$bad_punch")" ] || fail "the failing case is still queued after 120 s (requeued?): $(squeue)"
+state=$(scontrol show job "$bad_punch" | grep -o 'JobState=[A-Z_]*' | head -n 1)
+[ "$state" = "JobState=FAILED" ] || fail "the failing case ended in $state, not FAILED"
+log_bad=$(ls "$work/slurm_bad/logs/punch-${bad_punch}_1.out")
+grep -q "no_such_rubble.json" "$log_bad" || fail "the failing case's log does not name the missing rubble: $(cat "$log_bad")"
+if grep -q "requeueing" "$log_bad"; then fail "the failing case was requeued: $(cat "$log_bad")"; fi
+say "passed: the SLURM ensemble equals the local one, the requeued punch resumed bit for bit, and a case that cannot succeed ended FAILED"

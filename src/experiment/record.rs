@@ -1,0 +1,100 @@
+//! The records the phases of an experiment keep and share: what a run is for ([`Plan`],
+//! `plan.json`), what each phase did ([`GenerationOutcome`], [`PunchOutcome`]), the punch's
+//! running sums that a checkpoint carries ([`PunchAccumulator`]), and the run's whole record
+//! ([`ExperimentRecord`], `experiment.json`). They sit below the phases and the run folder, which read them, and
+//! import nothing of the experiment.
+
+use crate::dynamics::Numerics;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// What a run folder is for.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Plan {
+    /// Generate a rubble and stop (`keelsim generate`).
+    Generate,
+    /// Punch a saved rubble (`keelsim punch`).
+    Punch { rubble: PathBuf, friction: Option<f64> },
+    /// Generate, then punch (`keelsim run` on a scenario with `[rubble]` and `[punch]`).
+    Full,
+    /// Punch a saved rubble with the rapier model (`keelsim punch --engine rapier`). Not resumable from a
+    /// checkpoint: `keelsim resume` on it starts the punch over. Below the rubble's μ the rubble
+    /// first re-settles with the native engine, as for a native punch, so that both engines
+    /// start from the same rubble.
+    Crosscheck { rubble: PathBuf, friction: Option<f64> },
+}
+
+/// What the phases did.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ExperimentRecord {
+    pub scenario: String,
+    pub generation: Option<GenerationOutcome>,
+    pub punch: Option<PunchOutcome>,
+    pub rubble: Option<PathBuf>,
+    /// The engine of the punch: "native", or "rapier" with its numerics.
+    #[serde(default)]
+    pub engine: Option<String>,
+    #[serde(default)]
+    pub rapier: Option<crate::settings::RapierSettings>,
+    /// The generated rubble's keel (h, h_δ0, porosity), where the scenario has a pool and an
+    /// indenter to measure it by.
+    #[serde(default)]
+    pub keel: Option<crate::analysis::keel::KeelGeometry>,
+    /// The re-settle before the punch (`settle_friction`), when it ran: the
+    /// punch's rubble is then `<run>/settle/rubble.json`.
+    #[serde(default)]
+    pub settle: Option<GenerationOutcome>,
+}
+
+/// Outcome of a generation.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GenerationOutcome {
+    pub simulated_time: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub settled: bool,
+    pub final_rms_speed: f64,
+}
+
+/// Outcome of a punch.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PunchOutcome {
+    pub start_time: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub friction: f64,
+    /// The native numerics of the punch (absent in records written before it was kept).
+    #[serde(default)]
+    pub numerics: Option<Numerics>,
+    /// `punch.active_radius_m` and the number of blocks it held fixed.
+    #[serde(default)]
+    pub active_radius_m: Option<f64>,
+    #[serde(default)]
+    pub fixed_blocks: usize,
+    /// Face–element clippings of the native contact kernel over the punch: the work of the
+    /// punch independent of the machine and its load (0 for rapier and for records written
+    /// before it was counted).
+    #[serde(default)]
+    pub element_pair_tests: u64,
+}
+
+/// Running sums of the open force-record interval and the next δ thresholds.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PunchAccumulator {
+    pub sum_indenter: f64,
+    pub sum_sheet: f64,
+    pub sum_walls: f64,
+    pub samples: u64,
+    pub next_record: usize,
+    pub next_snapshot: usize,
+    pub next_field: usize,
+    /// Face–element clippings done by the native contact kernel so far (its work, counted
+    /// the same on any machine; 0 for the rapier model).
+    #[serde(default)]
+    pub element_pair_tests: u64,
+    /// The VTK snapshots written so far and their simulated times.
+    pub snapshots: Vec<(String, f64)>,
+    /// Block centroids when the punch started: the reference of the snapshots' displacements.
+    #[serde(default)]
+    pub reference_centroids: Vec<[f64; 3]>,
+}
