@@ -22,12 +22,19 @@
 //! far, only those are clipped. The rest provably adds nothing (each left-out test bounds a
 //! linear function over a polygon by its vertices), and what is clipped is clipped in the
 //! same order with the same arithmetic, so the wrench is bitwise the full search's.
+//!
+//! The face integrals go through a [`FaceKernel`]: [`potential::Exact`], the kernel of every
+//! run, or [`reference::Reference`], the earlier evaluation of the same integrals that the
+//! property test `tests/contact_reference.rs` holds it to.
 
 pub mod boundary;
 pub mod law;
 pub mod pair;
 pub mod potential;
+pub mod reference;
 
 pub use boundary::{block_boundary, BoundaryWrench};
 pub use law::{damping_and_friction, ContactLaw};
-pub use pair::{block_pair, block_pair_cached, BodyView, FaceSet, PairCache, PairScratch, PairWrench};
+pub use pair::{
+    block_pair, block_pair_cached, block_pair_with, BodyView, FaceKernel, FaceSet, PairCache, PairScratch, PairWrench,
+};

@@ -2,9 +2,10 @@
 //! method §2.3 evaluated, and the contact law applied per element pair (method §2.4).
 
 use super::law::{damping_and_friction, ContactLaw};
-use super::potential::{polygon_in_tetra, PositionPolygon, RoleSum, TetraScratch};
+use super::potential::{Exact, KernelScratch, RoleSum};
+use crate::geometry::clip::{Polygon, PolygonIntegrals, PositionPolygon};
 use crate::geometry::tetra::FACE_VERTICES;
-use crate::geometry::BlockShape;
+use crate::geometry::{BlockShape, Tetra};
 use nalgebra::{Matrix3, Point3, Vector3};
 
 /// Where a block is and how it moves, as the contact kernel needs it (world frame).
@@ -58,37 +59,42 @@ pub struct PairWrench {
 /// Reused per-thread buffers: the vertices of each block in the other's frame, and the
 /// per-element-pair sums of both roles (only the touched slots are visited and reset), and
 /// the polygons the kernel cuts (never zeroed per call).
+#[derive(Default)]
 pub struct PairScratch {
+    buffers: RoleBuffers,
+    kernel: KernelScratch,
+}
+
+/// The buffers of [`PairScratch`] that do not depend on the kernel.
+struct RoleBuffers {
     a_in_b: Vec<Point3<f64>>,
     b_in_a: Vec<Point3<f64>>,
     role1: Vec<RoleSum>,
     role2: Vec<RoleSum>,
     touched: Vec<u32>,
-    polygons: TetraScratch,
     faces_buf: [PositionPolygon; 2],
 }
 
-impl Default for PairScratch {
+impl Default for RoleBuffers {
     fn default() -> Self {
-        PairScratch {
+        RoleBuffers {
             a_in_b: Vec::new(),
             b_in_a: Vec::new(),
             role1: Vec::new(),
             role2: Vec::new(),
             touched: Vec::new(),
-            polygons: TetraScratch::default(),
             faces_buf: [PositionPolygon::empty(); 2],
         }
     }
 }
 
 #[inline]
-fn overlaps(amin: &Point3<f64>, amax: &Point3<f64>, bmin: &Point3<f64>, bmax: &Point3<f64>) -> bool {
+pub(crate) fn overlaps(amin: &Point3<f64>, amax: &Point3<f64>, bmin: &Point3<f64>, bmax: &Point3<f64>) -> bool {
     amin.x <= bmax.x && bmin.x <= amax.x && amin.y <= bmax.y && bmin.y <= amax.y && amin.z <= bmax.z && bmin.z <= amax.z
 }
 
 #[inline]
-fn bounds(pts: impl Iterator<Item = Point3<f64>>) -> (Point3<f64>, Point3<f64>) {
+pub(crate) fn polygon_bounds(pts: impl Iterator<Item = Point3<f64>>) -> (Point3<f64>, Point3<f64>) {
     let mut lo = Point3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
     let mut hi = -lo;
     for p in pts {
@@ -154,7 +160,7 @@ impl FaceCandidate {
 }
 
 #[inline]
-fn visits(mask: u64, i: usize) -> bool {
+pub(crate) fn visits(mask: u64, i: usize) -> bool {
     i >= 64 || (mask >> i) & 1 != 0
 }
 
@@ -174,7 +180,7 @@ fn face_candidate(
     skin: f64,
     buf: &mut [PositionPolygon; 2],
 ) -> Option<(u64, u64)> {
-    let (lo, hi) = bounds(tri.iter().cloned());
+    let (lo, hi) = polygon_bounds(tri.iter().cloned());
     for k in 0..3 {
         if lo[k] > target.aabb_max[k] + skin || hi[k] < target.aabb_min[k] - skin {
             return None;
@@ -218,11 +224,90 @@ fn face_candidate(
     Some((planes, elements))
 }
 
-/// Clips every candidate contactor face whose box meets the target block's box against the
-/// target's face planes and against every candidate target element whose box it meets, and
-/// adds the integrals to the element pair's slot `slot(contactor element, target element)`.
+/// How a contactor face is integrated against a target block: cut to the target's face
+/// planes that the candidate visits, then clipped against each element it visits whose box
+/// meets the cut face. [`super::potential::Exact`] is the kernel of every run;
+/// [`super::reference::Reference`] the evaluation it is held to.
+pub trait FaceKernel {
+    /// Polygons reused from face to face.
+    type Scratch: Default;
+
+    /// Calls `emit(element, integrals)` for each target element holding part of face `tri`
+    /// (target frame, outward unit normal `n`) and returns the face–element clippings done.
+    fn face_in_block(
+        tri: &[Point3<f64>; 3],
+        n: &Vector3<f64>,
+        target: &BlockShape,
+        c: &FaceCandidate,
+        scratch: &mut Self::Scratch,
+        emit: &mut impl FnMut(usize, &PolygonIntegrals),
+    ) -> u32;
+}
+
+/// The part of face `tri` (target frame) inside the target block's face planes that `c`
+/// visits: `start`, the face in the kernel's own coordinates, clipped in `bufs` by each plane,
+/// whose distance o − n·x at a polygon vertex `distance(plane, d, vertex)` gives (`d`: the
+/// distances at the face's corners). `None` when nothing of the face is inside.
+pub(crate) fn cut_to_block<'a, const N: usize>(
+    tri: &[Point3<f64>; 3],
+    target: &BlockShape,
+    c: &FaceCandidate,
+    bufs: &'a mut [Polygon<N, 16>; 2],
+    start: [[f64; N]; 3],
+    distance: impl Fn(&(Vector3<f64>, f64), &[f64; 3], &[f64; N]) -> f64,
+) -> Option<&'a Polygon<N, 16>> {
+    let (buf_a, buf_b) = bufs.split_at_mut(1);
+    let (mut poly, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
+    poly.set_triangle(start[0], start[1], start[2]);
+    for (p, plane) in target.face_planes.iter().enumerate() {
+        if !visits(c.planes, p) {
+            continue;
+        }
+        let (pn, po) = plane;
+        let d = tri.map(|x| po - pn.dot(&x.coords));
+        if d.iter().all(|&v| v <= 0.0) {
+            return None;
+        }
+        if d.iter().any(|&v| v < 0.0) {
+            poly.clip_into(tmp, |v| distance(plane, &d, v));
+            std::mem::swap(&mut poly, &mut tmp);
+            if poly.is_empty() {
+                return None;
+            }
+        }
+    }
+    Some(poly)
+}
+
+/// Calls `clip` on each target element that `c` visits and whose box meets the box
+/// `lo`–`hi` of the cut face, and `emit(element, integrals)` for each non-empty result;
+/// returns the face–element clippings done.
+pub(crate) fn over_elements(
+    target: &BlockShape,
+    c: &FaceCandidate,
+    (lo, hi): (Point3<f64>, Point3<f64>),
+    emit: &mut impl FnMut(usize, &PolygonIntegrals),
+    mut clip: impl FnMut(&Tetra) -> PolygonIntegrals,
+) -> u32 {
+    let mut tested = 0;
+    for (et, tet) in target.tets.iter().enumerate() {
+        if !visits(c.elements, et) || !overlaps(&lo, &hi, &tet.aabb_min, &tet.aabb_max) {
+            continue;
+        }
+        tested += 1;
+        let ig = clip(tet);
+        if ig.area != 0.0 {
+            emit(et, &ig);
+        }
+    }
+    tested
+}
+
+/// Integrates every candidate contactor face whose box meets the target block's box with
+/// kernel `K`, and adds the integrals to the element pair's slot `slot(contactor element,
+/// target element)`.
 #[allow(clippy::too_many_arguments)]
-fn role_integrals(
+fn role_integrals<K: FaceKernel>(
     contactor: &BlockShape,
     target: &BlockShape,
     faces: FaceSet,
@@ -233,52 +318,22 @@ fn role_integrals(
     touched: &mut Vec<u32>,
     slot: impl Fn(usize, usize) -> usize,
     other: &[RoleSum],
-    polygons: &mut TetraScratch,
-    faces_buf: &mut [PositionPolygon; 2],
+    kernel: &mut K::Scratch,
 ) -> u32 {
     let mut tested = 0;
-    'faces: for c in candidates {
+    for c in candidates {
         let (e, tri, n) = face(contactor, faces, c.face as usize, verts, rot);
-        let (lo, hi) = bounds(tri.iter().cloned());
+        let (lo, hi) = polygon_bounds(tri.iter().cloned());
         if !overlaps(&lo, &hi, &target.aabb_min, &target.aabb_max) {
             continue;
         }
-        // The part of the face inside the target block (its face planes), then its box.
-        let (buf_a, buf_b) = faces_buf.split_at_mut(1);
-        let (mut poly, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
-        poly.set_triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
-        for (p, (pn, po)) in target.face_planes.iter().enumerate() {
-            if !visits(c.planes, p) {
-                continue;
-            }
-            let d = tri.map(|x| po - pn.dot(&x.coords));
-            if d.iter().all(|&v| v <= 0.0) {
-                continue 'faces;
-            }
-            if d.iter().any(|&v| v < 0.0) {
-                poly.clip_into(tmp, |v| po - (pn.x * v[0] + pn.y * v[1] + pn.z * v[2]));
-                std::mem::swap(&mut poly, &mut tmp);
-                if poly.is_empty() {
-                    continue 'faces;
-                }
-            }
-        }
-        let (lo, hi) = bounds(poly.verts[..poly.len].iter().map(|v| Point3::new(v[0], v[1], v[2])));
-        for (et, tet) in target.tets.iter().enumerate() {
-            if !visits(c.elements, et) || !overlaps(&lo, &hi, &tet.aabb_min, &tet.aabb_max) {
-                continue;
-            }
-            tested += 1;
-            let ig = polygon_in_tetra(poly, &n, tet, polygons);
-            if ig.area == 0.0 {
-                continue;
-            }
+        tested += K::face_in_block(&tri, &n, target, &c, kernel, &mut |et, ig| {
             let sl = slot(e, et);
             if sums[sl].is_empty() && other[sl].is_empty() {
                 touched.push(sl as u32);
             }
-            sums[sl].add_triangle(&ig, &n);
-        }
+            sums[sl].add_triangle(ig, &n);
+        });
     }
     tested
 }
@@ -328,13 +383,47 @@ pub fn block_pair(
     faces: FaceSet,
     scratch: &mut PairScratch,
 ) -> PairWrench {
+    let PairScratch { buffers, kernel } = scratch;
+    pair_with::<Exact>(law, a, b, faces, buffers, kernel)
+}
+
+/// [`block_pair`] with the faces integrated by kernel `K` (the property test evaluates the
+/// reference kernel so), its polygons in `kernel`.
+pub fn block_pair_with<K: FaceKernel>(
+    law: &ContactLaw,
+    a: &BodyView,
+    b: &BodyView,
+    faces: FaceSet,
+    scratch: &mut PairScratch,
+    kernel: &mut K::Scratch,
+) -> PairWrench {
+    pair_with::<K>(law, a, b, faces, &mut scratch.buffers, kernel)
+}
+
+fn pair_with<K: FaceKernel>(
+    law: &ContactLaw,
+    a: &BodyView,
+    b: &BodyView,
+    faces: FaceSet,
+    scratch: &mut RoleBuffers,
+    kernel: &mut K::Scratch,
+) -> PairWrench {
     let frames = Frames::new(a, b);
     frames.place_vertices(a.shape, b.shape, scratch);
     if !frames.boxes_meet(a.shape, b.shape, scratch, 0.0) {
         return PairWrench::default();
     }
     let every = |shape| (0..face_count(shape, faces)).map(FaceCandidate::every);
-    let out = evaluate(law, a, b, &frames, faces, (every(a.shape), every(b.shape)), scratch);
+    let out = evaluate::<K>(
+        law,
+        a,
+        b,
+        &frames,
+        faces,
+        (every(a.shape), every(b.shape)),
+        scratch,
+        kernel,
+    );
     PairWrench { searched: true, ..out }
 }
 
@@ -350,6 +439,10 @@ pub fn block_pair_cached(
     skin: f64,
     scratch: &mut PairScratch,
 ) -> PairWrench {
+    let PairScratch {
+        buffers: scratch,
+        kernel,
+    } = scratch;
     let frames = Frames::new(a, b);
     let (ra, rb) = (a.shape.bounding_radius, b.shape.bounding_radius);
     let searched = !(cache.skin == skin && cache.holds(&frames.rab, &frames.tab, &frames.tba, ra, rb));
@@ -364,7 +457,7 @@ pub fn block_pair_cached(
     let out = if frames.boxes_meet(a.shape, b.shape, scratch, 0.0) {
         let [role1, role2] = &cache.roles;
         let candidates = (role1.iter().copied(), role2.iter().copied());
-        evaluate(law, a, b, &frames, FaceSet::Boundary, candidates, scratch)
+        evaluate::<Exact>(law, a, b, &frames, FaceSet::Boundary, candidates, scratch, kernel)
     } else {
         PairWrench::default()
     };
@@ -379,7 +472,7 @@ fn search(
     frames: &Frames,
     cache: &mut PairCache,
     skin: f64,
-    scratch: &mut PairScratch,
+    scratch: &mut RoleBuffers,
 ) {
     cache.pose = Some((frames.rab, frames.tab, frames.tba));
     cache.skin = skin;
@@ -423,7 +516,7 @@ impl Frames {
     }
 
     /// Each block's vertices in the other's frame, into `scratch`.
-    fn place_vertices(&self, sa: &BlockShape, sb: &BlockShape, scratch: &mut PairScratch) {
+    fn place_vertices(&self, sa: &BlockShape, sb: &BlockShape, scratch: &mut RoleBuffers) {
         scratch.a_in_b.clear();
         scratch
             .a_in_b
@@ -436,10 +529,10 @@ impl Frames {
 
     /// Whether A's box in B's frame meets B's box and B's box in A's frame meets A's, each
     /// box grown by `grow` (m).
-    fn boxes_meet(&self, sa: &BlockShape, sb: &BlockShape, scratch: &PairScratch, grow: f64) -> bool {
+    fn boxes_meet(&self, sa: &BlockShape, sb: &BlockShape, scratch: &RoleBuffers, grow: f64) -> bool {
         let g = Vector3::repeat(grow);
-        let (a_lo, a_hi) = bounds(scratch.a_in_b.iter().cloned()); // A's box in B's frame
-        let (b_lo, b_hi) = bounds(scratch.b_in_a.iter().cloned()); // B's box in A's frame
+        let (a_lo, a_hi) = polygon_bounds(scratch.a_in_b.iter().cloned()); // A's box in B's frame
+        let (b_lo, b_hi) = polygon_bounds(scratch.b_in_a.iter().cloned()); // B's box in A's frame
         overlaps(&(a_lo - g), &(a_hi + g), &sb.aabb_min, &sb.aabb_max)
             && overlaps(&(b_lo - g), &(b_hi + g), &sa.aabb_min, &sa.aabb_max)
     }
@@ -447,26 +540,26 @@ impl Frames {
 
 /// Both roles' integrals over the given candidate faces, then the contact law per element
 /// pair (the vertices already placed in `scratch`).
-fn evaluate(
+#[allow(clippy::too_many_arguments)]
+fn evaluate<K: FaceKernel>(
     law: &ContactLaw,
     a: &BodyView,
     b: &BodyView,
     frames: &Frames,
     faces: FaceSet,
     (cand_a, cand_b): (impl Iterator<Item = FaceCandidate>, impl Iterator<Item = FaceCandidate>),
-    scratch: &mut PairScratch,
+    scratch: &mut RoleBuffers,
+    kernel: &mut K::Scratch,
 ) -> PairWrench {
     let (sa, sb) = (a.shape, b.shape);
     let d_ab = a.position - b.position;
     let (na, nb) = (sa.tets.len(), sb.tets.len());
-    let PairScratch {
+    let RoleBuffers {
         a_in_b,
         b_in_a,
         role1,
         role2,
         touched,
-        polygons,
-        faces_buf,
         ..
     } = scratch;
     if role1.len() < na * nb {
@@ -476,7 +569,7 @@ fn evaluate(
     touched.clear();
     // Role 1: A's faces in B's elements (B's frame). Role 2: B's faces in A's elements (A's frame).
     let mut out = PairWrench::default();
-    out.tested_element_pairs += role_integrals(
+    out.tested_element_pairs += role_integrals::<K>(
         sa,
         sb,
         faces,
@@ -487,10 +580,9 @@ fn evaluate(
         touched,
         |ea, eb| ea * nb + eb,
         role2,
-        polygons,
-        faces_buf,
+        kernel,
     );
-    out.tested_element_pairs += role_integrals(
+    out.tested_element_pairs += role_integrals::<K>(
         sb,
         sa,
         faces,
@@ -501,8 +593,7 @@ fn evaluate(
         touched,
         |eb, ea| ea * nb + eb,
         role1,
-        polygons,
-        faces_buf,
+        kernel,
     );
     let s = law.penalty;
     for &sl in touched.iter() {

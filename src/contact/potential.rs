@@ -1,74 +1,211 @@
-//! The potential contact force kernel (method §2.2–2.3): a face triangle of one element is
-//! clipped against the four sub-tetrahedra of another element (centroid + one face), on each
-//! of which φ = 4 λ_k is linear, and φ is integrated exactly over the clipped polygons.
+//! The potential contact force kernel (method §2.2–2.3): a face triangle of one block is cut
+//! to the part inside the other block, then clipped against each of that block's elements,
+//! and φ = 4 min_k λ_k is integrated exactly over the clipped polygon.
+//!
+//! Everything happens in the face's own affine coordinates (u, v): x(u, v) = x0 + u e1 +
+//! v e2 with e1 = x1 − x0 and e2 = x2 − x0, so the face is the triangle (0,0), (1,0), (0,1).
+//! A field linear in x (a plane's distance, an element's λ_k) is linear in (u, v) and is
+//! given by its values at the three corners; the cuts interpolate (u, v) and λ together, and
+//! the integrals are taken in (u, v) and mapped back once per polygon: dΓ = J du dv with
+//! J = |e1 × e2|, and ∫ f x dΓ = J (x0 ∫f + e1 ∫f u + e2 ∫f v). So no vertex is converted
+//! back to a position and no fan triangle needs a normal.
+//!
+//! The minimum of the four λ is integrated as the smallest λ_c (chosen at the polygon's
+//! vertex mean) over the whole polygon, plus, for each other k that is smaller than λ_c at
+//! some vertex, ∫ (λ_k − λ_c) over the sliver where λ_k is the smallest: on the region where
+//! λ_k is least, min λ = λ_c + (λ_k − λ_c), and these regions tile the polygon. In a rubble a
+//! thin overlap lies near one element face, so the sliver is usually absent or one.
 
-use crate::geometry::clip::{integrate_fan, Polygon, PolygonIntegrals};
-use crate::geometry::Tetra;
+use super::pair::{cut_to_block, over_elements, polygon_bounds, FaceCandidate, FaceKernel};
+use crate::geometry::clip::{Polygon, PolygonIntegrals};
+use crate::geometry::{BlockShape, Tetra};
 use nalgebra::{Point3, Vector3};
 
-/// A convex polygon of positions (a face triangle after cuts).
-pub type PositionPolygon = Polygon<3, 16>;
-
-/// ∫ φ_T dΓ, ∫ φ_T x dΓ and the area over the part of triangle `tri` inside element `target`
-/// (all in the target's frame).
-pub fn triangle_in_tetra(tri: &[Point3<f64>; 3], target: &Tetra) -> PolygonIntegrals {
-    let normal = (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).normalize();
-    let poly = PositionPolygon::triangle(tri[0].coords.into(), tri[1].coords.into(), tri[2].coords.into());
-    polygon_in_tetra(&poly, &normal, target, &mut TetraScratch::default())
+/// A contactor face in the target's frame with its affine coordinates (u, v).
+#[derive(Clone, Copy, Debug)]
+pub struct FaceFrame {
+    /// The corners x0, x1, x2 (target frame, m).
+    pub corners: [Point3<f64>; 3],
+    e1: Vector3<f64>,
+    e2: Vector3<f64>,
+    /// J = |e1 × e2| (m²): twice the face's area.
+    jacobian: f64,
 }
 
-/// Polygons reused by [`polygon_in_tetra`] (one set per thread), so that no polygon is
-/// zeroed per call.
+impl FaceFrame {
+    pub fn new(tri: &[Point3<f64>; 3]) -> Self {
+        let (e1, e2) = (tri[1] - tri[0], tri[2] - tri[0]);
+        FaceFrame {
+            corners: *tri,
+            e1,
+            e2,
+            jacobian: e1.cross(&e2).norm(),
+        }
+    }
+
+    /// The point at (u, v).
+    #[inline]
+    pub fn position(&self, u: f64, v: f64) -> Point3<f64> {
+        self.corners[0] + self.e1 * u + self.e2 * v
+    }
+
+    /// Integrals over a region of the face given in (u, v) (units of du dv), as integrals
+    /// over the face in the target frame, for the field `scale` × f.
+    #[inline]
+    fn integrals_in_target(&self, ig: &UvIntegrals, scale: f64) -> PolygonIntegrals {
+        let j = self.jacobian;
+        PolygonIntegrals {
+            phi: scale * j * ig.f,
+            phi_x: (self.corners[0].coords * ig.f + self.e1 * ig.fu + self.e2 * ig.fv) * (scale * j),
+            area: j * ig.area,
+        }
+    }
+}
+
+/// The value at (u, v) of the linear function whose values at the face's corners are `at`.
+#[inline]
+pub fn linear_on_face(at: &[f64; 3], u: f64, v: f64) -> f64 {
+    at[0] + u * (at[1] - at[0]) + v * (at[2] - at[0])
+}
+
+/// A polygon of a face in its (u, v) coordinates.
+pub type FacePolygon = Polygon<2, 16>;
+
+/// A polygon of a face inside one element: `[u, v, λ_0, λ_1, λ_2, λ_3]` at each vertex.
+type ElementPolygon = Polygon<6, 16>;
+
+/// Polygons reused from face to face (one set per thread), so that none is zeroed per call.
 #[derive(Clone, Copy)]
-pub struct TetraScratch {
-    lam: LambdaPolygon,
-    tmp: LambdaPolygon,
-    levels: [LambdaPolygon; 6],
+pub struct KernelScratch {
+    faces: [FacePolygon; 2],
+    element: [ElementPolygon; 2],
+    sliver: [ElementPolygon; 2],
 }
 
-impl Default for TetraScratch {
+impl Default for KernelScratch {
     fn default() -> Self {
-        TetraScratch {
-            lam: LambdaPolygon::empty(),
-            tmp: LambdaPolygon::empty(),
-            levels: [LambdaPolygon::empty(); 6],
+        KernelScratch {
+            faces: [FacePolygon::empty(); 2],
+            element: [ElementPolygon::empty(); 2],
+            sliver: [ElementPolygon::empty(); 2],
         }
     }
 }
 
-/// As [`triangle_in_tetra`] for a convex planar polygon.
-///
-/// The clipping works in the target's barycentric coordinates: T is {λ_m ≥ 0}, and on its
-/// sub-tetrahedron k (where λ_k is the smallest) φ = 4 λ_k. The part inside T is split by a
-/// tournament of the planes λ_n = λ_c (current smallest c against the next candidate n),
-/// three levels deep; a split is skipped when every vertex lies on one side, which is the
-/// common case for a thin overlap near one face. All cuts are by linear functions of λ, so
-/// they are exact; positions are recovered as x = Σ λ_m v_m.
-/// `normal` is the polygon's unit normal (target frame).
-pub fn polygon_in_tetra(
-    poly: &PositionPolygon,
-    normal: &Vector3<f64>,
-    target: &Tetra,
-    scratch: &mut TetraScratch,
-) -> PolygonIntegrals {
-    let TetraScratch { lam, tmp, levels } = scratch;
-    // Ping-pong between the two buffers by swapping the references, not the polygons.
-    let (mut lam, mut tmp) = (lam, tmp);
-    lam.len = poly.len;
-    for i in 0..poly.len {
-        let v = &poly.verts[i];
-        lam.verts[i] = target.lambdas(&Point3::new(v[0], v[1], v[2]));
+/// The kernel every run uses.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Exact;
+
+impl FaceKernel for Exact {
+    type Scratch = KernelScratch;
+
+    /// The part of face `tri` inside the target block's face planes that `c` visits, then
+    /// [`polygon_in_tetra`] on each element `c` visits whose box meets that part.
+    #[inline]
+    fn face_in_block(
+        tri: &[Point3<f64>; 3],
+        _n: &Vector3<f64>,
+        target: &BlockShape,
+        c: &FaceCandidate,
+        scratch: &mut KernelScratch,
+        emit: &mut impl FnMut(usize, &PolygonIntegrals),
+    ) -> u32 {
+        let frame = FaceFrame::new(tri);
+        let KernelScratch { faces, element, sliver } = scratch;
+        let start = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        let Some(poly) = cut_to_block(tri, target, c, faces, start, |_, d, v| linear_on_face(d, v[0], v[1])) else {
+            return 0;
+        };
+        let bounds = polygon_bounds(poly.verts[..poly.len].iter().map(|v| frame.position(v[0], v[1])));
+        over_elements(target, c, bounds, emit, |tet| {
+            polygon_in_tetra(poly, &frame, tet, element, sliver)
+        })
     }
-    for m in 0..4 {
-        let (mut any_neg, mut all_nonpos) = (false, true);
-        for v in &lam.verts[..lam.len] {
-            any_neg |= v[m] < 0.0;
-            all_nonpos &= v[m] <= 0.0;
+}
+
+/// ∫ f, ∫ f u, ∫ f v and ∫ 1 over a region of the (u, v) plane (units of du dv).
+#[derive(Clone, Copy, Debug, Default)]
+struct UvIntegrals {
+    f: f64,
+    fu: f64,
+    fv: f64,
+    area: f64,
+}
+
+/// Exact integrals of the field `f` (linear on the polygon, given at its vertices) over a
+/// convex polygon of the (u, v) plane whose vertices run counter-clockwise: fan triangles
+/// from vertex 0, each of area a = ((p_1 − p_0) × (p_2 − p_0)) / 2, with ∫ f = a Σf_j / 3 and
+/// ∫ f u = a/12 · [Σ f_j u_j + (Σ f_j)(Σ u_j)]; the constant factors are applied once.
+#[inline]
+fn integrate_uv(poly: &ElementPolygon, f: impl Fn(&[f64; 6]) -> f64, with_area: bool) -> UvIntegrals {
+    let v = &poly.verts[..poly.len];
+    let mut out = UvIntegrals::default();
+    let Some((p0, rest)) = v.split_first() else { return out };
+    let f0 = f(p0);
+    let mut sums = [0.0; 4];
+    for w in rest.windows(2) {
+        let (p1, p2) = (&w[0], &w[1]);
+        let (f1, f2) = (f(p1), f(p2));
+        let a2 = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1]);
+        let fs = f0 + f1 + f2;
+        sums[0] += a2 * fs;
+        sums[1] += a2 * (f0 * p0[0] + f1 * p1[0] + f2 * p2[0] + fs * (p0[0] + p1[0] + p2[0]));
+        sums[2] += a2 * (f0 * p0[1] + f1 * p1[1] + f2 * p2[1] + fs * (p0[1] + p1[1] + p2[1]));
+        sums[3] += a2;
+    }
+    out.f = sums[0] / 6.0;
+    out.fu = sums[1] / 24.0;
+    out.fv = sums[2] / 24.0;
+    if with_area {
+        out.area = sums[3] / 2.0;
+    }
+    out
+}
+
+/// The smallest and largest value of `f` over the vertices of `poly`.
+#[inline]
+fn range(poly: &ElementPolygon, f: impl Fn(&[f64; 6]) -> f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in &poly.verts[..poly.len] {
+        let x = f(v);
+        // Selects (minsd, maxsd) rather than f64::min/max, whose NaN rule costs more.
+        lo = if x < lo { x } else { lo };
+        hi = if x > hi { x } else { hi };
+    }
+    (lo, hi)
+}
+
+/// ∫ φ_T dΓ, ∫ φ_T x dΓ and the area over the part of the face polygon `poly` (in the
+/// coordinates of `face`) inside element `target` (all in the target's frame).
+///
+/// The polygon's vertices take the target's barycentric λ, linear in (u, v) from their
+/// values at the face's corners; T is {λ_m ≥ 0}, each cut exact because it is linear in the
+/// carried coordinates. `element` and `sliver` are reused buffers.
+pub fn polygon_in_tetra(
+    poly: &FacePolygon,
+    face: &FaceFrame,
+    target: &Tetra,
+    element: &mut [ElementPolygon; 2],
+    sliver: &mut [ElementPolygon; 2],
+) -> PolygonIntegrals {
+    let corner = face.corners.map(|x| target.lambdas(&x));
+    let (buf_a, buf_b) = element.split_at_mut(1);
+    let (mut lam, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
+    lam.len = poly.len;
+    for (out, p) in lam.verts.iter_mut().zip(&poly.verts[..poly.len]) {
+        let (u, v) = (p[0], p[1]);
+        *out = [u, v, 0.0, 0.0, 0.0, 0.0];
+        for m in 0..4 {
+            out[2 + m] = linear_on_face(&[corner[0][m], corner[1][m], corner[2][m]], u, v);
         }
-        if all_nonpos {
+    }
+    for m in 2..6 {
+        // The range of λ_m over the vertices, without a branch per vertex.
+        let (lo, hi) = range(lam, |v| v[m]);
+        if hi <= 0.0 {
             return PolygonIntegrals::default(); // wholly outside face m
         }
-        if any_neg {
+        if lo < 0.0 {
             lam.clip_into(tmp, |v| v[m]);
             std::mem::swap(&mut lam, &mut tmp);
             if lam.is_empty() {
@@ -76,105 +213,46 @@ pub fn polygon_in_tetra(
             }
         }
     }
-    let mut out = PolygonIntegrals::default();
-    // Fast path: when every vertex has the same smallest λ_k, the whole (convex) polygon
-    // lies in sub-tetrahedron k, whose region {λ_k ≤ λ_m ∀m} is convex.
-    let argmin = |v: &[f64; 4]| {
-        let mut k = 0;
-        for m in 1..4 {
-            if v[m] < v[k] {
-                k = m;
-            }
-        }
-        k
-    };
-    let k0 = argmin(&lam.verts[0]);
-    if lam.verts[1..lam.len].iter().all(|v| argmin(v) == k0) {
-        return integrate_lambda_polygon(lam, target, k0, normal);
-    }
-    // Start the tournament from the smallest λ at the polygon's vertex centroid (a point of
-    // the polygon, so its sub-tetrahedron is really present): the other candidates then
-    // only split off the slivers where they are smaller.
+    // λ_c: the smallest at the vertex mean, a point of the polygon.
     let mut mean = [0.0; 4];
     for v in &lam.verts[..lam.len] {
         for m in 0..4 {
-            mean[m] += v[m];
+            mean[m] += v[2 + m];
         }
     }
-    let c = argmin(&mean);
-    let mut order = [c, 0, 0, 0];
-    for (slot, m) in order[1..].iter_mut().zip((0..4).filter(|&m| m != c)) {
-        *slot = m;
-    }
-    tournament(lam, c, &order[1..], target, normal, levels, &mut out);
-    out
-}
-
-/// Splits `poly` (inside T) by which of λ_c (the smallest so far) and λ_n (n = the first of
-/// the remaining candidates `rest`) is smaller, and recurses on the other candidates; at the
-/// end integrates φ = 4 λ_c.
-fn tournament(
-    poly: &LambdaPolygon,
-    c: usize,
-    rest: &[usize],
-    target: &Tetra,
-    normal: &Vector3<f64>,
-    levels: &mut [LambdaPolygon],
-    out: &mut PolygonIntegrals,
-) {
-    let Some((&n, rest)) = rest.split_first() else {
-        *out += integrate_lambda_polygon(poly, target, c, normal);
-        return;
-    };
-    let (mut any_neg, mut any_pos) = (false, false);
-    for v in &poly.verts[..poly.len] {
-        let d = v[n] - v[c];
-        any_neg |= d < 0.0;
-        any_pos |= d > 0.0;
-    }
-    match (any_pos, any_neg) {
-        (_, false) => tournament(poly, c, rest, target, normal, levels, out),
-        (false, true) => tournament(poly, n, rest, target, normal, levels, out),
-        (true, true) => {
-            // This level's two buffers hold the two halves; deeper levels use the rest.
-            let (pair, deeper) = levels.split_at_mut(2);
-            let (keep, win) = pair.split_at_mut(1);
-            let (keep, win) = (&mut keep[0], &mut win[0]);
-            poly.split_into(keep, win, |v| v[n] - v[c]);
-            if !keep.is_empty() {
-                tournament(keep, c, rest, target, normal, deeper, out);
-            }
-            if !win.is_empty() {
-                tournament(win, n, rest, target, normal, deeper, out);
-            }
+    let mut c = 0;
+    for m in 1..4 {
+        if mean[m] < mean[c] {
+            c = m;
         }
     }
-}
-
-/// A polygon in barycentric coordinates: a cut face (≤ 9 vertices) cut by the 4 element
-/// faces and up to 3 tournament planes.
-type LambdaPolygon = Polygon<4, 16>;
-
-/// Integrals of φ = 4 λ_k over a polygon given in the target's barycentric coordinates;
-/// positions are x = Σ λ_m v_m.
-#[inline]
-fn integrate_lambda_polygon(
-    region: &LambdaPolygon,
-    target: &Tetra,
-    k: usize,
-    normal: &Vector3<f64>,
-) -> PolygonIntegrals {
-    let v = &target.vertices;
-    integrate_fan(
-        region.verts[..region.len].iter().map(|lam| {
-            let mut x = Vector3::zeros();
-            for m in 0..4 {
-                x += v[m].coords * lam[m];
+    let mut ig = integrate_uv(lam, |v| v[2 + c], true);
+    for k in (0..4).filter(|&k| k != c) {
+        if range(lam, |v| v[2 + k] - v[2 + c]).0 >= 0.0 {
+            continue;
+        }
+        // The sliver where λ_k is the smallest: λ_k ≤ λ_c and λ_k ≤ λ_m for the others.
+        let (buf_a, buf_b) = sliver.split_at_mut(1);
+        let (mut s, mut t) = (&mut buf_a[0], &mut buf_b[0]);
+        lam.clip_into(s, |v| v[2 + c] - v[2 + k]);
+        for m in (0..4).filter(|&m| m != c && m != k) {
+            if s.is_empty() {
+                break;
             }
-            (x, 4.0 * lam[k])
-        }),
-        normal,
-    )
+            if range(s, |v| v[2 + m] - v[2 + k]).0 < 0.0 {
+                s.clip_into(t, |v| v[2 + m] - v[2 + k]);
+                std::mem::swap(&mut s, &mut t);
+            }
+        }
+        if s.is_empty() {
+            continue;
+        }
+        let d = integrate_uv(s, |v| v[2 + k] - v[2 + c], false);
+        ig.f += d.f;
+        ig.fu += d.fu;
+        ig.fv += d.fv;
+    }
+    face.integrals_in_target(&ig, 4.0)
 }
 
 /// Sum over a contactor's face triangles clipped against one target element, in the target's

@@ -12,6 +12,9 @@ use nalgebra::{Point3, Vector3};
 /// debug assertion and refused by `push` (the boundary code keeps its cuts below this).
 pub const MAX_VERTS: usize = 24;
 
+/// A convex polygon of 3D positions (a face triangle after cuts).
+pub type PositionPolygon = Polygon<3, 16>;
+
 /// A convex polygon whose vertices carry `N` coordinates (positions, or barycentric λ),
 /// with room for `CAP` vertices.
 #[derive(Clone, Copy, Debug)]
@@ -58,26 +61,34 @@ impl<const N: usize, const CAP: usize> Polygon<N, CAP> {
 
     /// As [`Self::clip`], writing into `out` (no copy of the polygon is made). Each edge
     /// (previous → current vertex) is visited once and `f` is evaluated once per vertex.
+    ///
+    /// Branch-free: the crossing point and the current vertex are written at the output's end
+    /// on every edge, and the length advances by whether each is kept, so the loop does not
+    /// wait on the sign tests (which vertices a cut keeps is data the branch predictor cannot
+    /// learn). A crossing computed on an edge that does not cross is overwritten. Writes past
+    /// the capacity land on the last slot and the length stops at `CAP` (a debug assertion
+    /// catches it first); the output is the same as keeping vertices one by one.
     #[inline]
     pub fn clip_into(&self, out: &mut Self, f: impl Fn(&[f64; N]) -> f64) {
         out.len = 0;
         if self.len == 0 {
             return;
         }
+        let mut len = 0usize;
         let mut prev = &self.verts[self.len - 1];
         let mut fp = f(prev);
         for cur in &self.verts[..self.len] {
             let fc = f(cur);
-            if (fp >= 0.0) != (fc >= 0.0) {
-                let p = crossing(prev, cur, fp, fc);
-                out.push(p);
-            }
-            if fc >= 0.0 {
-                out.push(*cur);
-            }
+            let (keep_prev, keep_cur) = (fp >= 0.0, fc >= 0.0);
+            out.verts[len.min(CAP - 1)] = crossing(prev, cur, fp, fc);
+            len += (keep_prev != keep_cur) as usize;
+            out.verts[len.min(CAP - 1)] = *cur;
+            len += keep_cur as usize;
             prev = cur;
             fp = fc;
         }
+        debug_assert!(len <= CAP, "clipped polygon overflows its {CAP} vertices");
+        out.len = len.min(CAP);
     }
 
     /// Splits the polygon by the linear function `f` into the part where f ≥ 0 (`pos`) and
