@@ -27,6 +27,7 @@
 //! run, or [`reference::Reference`], the earlier evaluation of the same integrals that the
 //! property test `tests/contact_reference.rs` holds it to.
 
+pub mod bond;
 pub mod boundary;
 pub mod law;
 pub mod pair;
