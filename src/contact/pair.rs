@@ -159,9 +159,21 @@ impl FaceCandidate {
     }
 }
 
+/// The indices below `count` that `mask` visits (bit i set, or i ≥ 64), in increasing
+/// order: the set bits one by one, then every index from 64 on, so that a loop over them
+/// does not test each index in turn.
 #[inline]
-pub(crate) fn visits(mask: u64, i: usize) -> bool {
-    i >= 64 || (mask >> i) & 1 != 0
+pub(crate) fn visited(mask: u64, count: usize) -> impl Iterator<Item = usize> {
+    let low = if count >= 64 {
+        mask
+    } else {
+        mask & ((1u64 << count) - 1)
+    };
+    let bits = std::iter::successors((low != 0).then_some(low), |&m| {
+        let rest = m & (m - 1);
+        (rest != 0).then_some(rest)
+    });
+    bits.map(|m| m.trailing_zeros() as usize).chain(64..count.max(64))
 }
 
 /// Which of the target's planes and elements a contactor triangle `tri` (target frame) may
@@ -259,10 +271,8 @@ pub(crate) fn cut_to_block<'a, const N: usize>(
     let (buf_a, buf_b) = bufs.split_at_mut(1);
     let (mut poly, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
     poly.set_triangle(start[0], start[1], start[2]);
-    for (p, plane) in target.face_planes.iter().enumerate() {
-        if !visits(c.planes, p) {
-            continue;
-        }
+    for p in visited(c.planes, target.face_planes.len()) {
+        let plane = &target.face_planes[p];
         let (pn, po) = plane;
         let d = tri.map(|x| po - pn.dot(&x.coords));
         if d.iter().all(|&v| v <= 0.0) {
@@ -290,8 +300,9 @@ pub(crate) fn over_elements(
     mut clip: impl FnMut(&Tetra) -> PolygonIntegrals,
 ) -> u32 {
     let mut tested = 0;
-    for (et, tet) in target.tets.iter().enumerate() {
-        if !visits(c.elements, et) || !overlaps(&lo, &hi, &tet.aabb_min, &tet.aabb_max) {
+    for et in visited(c.elements, target.tets.len()) {
+        let tet = &target.tets[et];
+        if !overlaps(&lo, &hi, &tet.aabb_min, &tet.aabb_max) {
             continue;
         }
         tested += 1;
@@ -625,4 +636,32 @@ fn evaluate<K: FaceKernel>(
         out.torque_b += -m1 + m2 + d_ab.cross(&f2) - r_b.cross(&extra);
     }
     out
+}
+
+#[cfg(test)]
+mod visited_tests {
+    use super::visited;
+
+    fn visits(mask: u64, i: usize) -> bool {
+        i >= 64 || (mask >> i) & 1 != 0
+    }
+
+    #[test]
+    fn visited_lists_exactly_the_indices_visits_accepts() {
+        for (mask, count) in [
+            (0u64, 10),
+            (u64::MAX, 70),
+            (0b1011_0010, 8),
+            (0b1011_0010, 5),
+            (1 << 63, 64),
+            (5, 100),
+        ] {
+            let want: Vec<usize> = (0..count).filter(|&i| visits(mask, i)).collect();
+            assert_eq!(
+                visited(mask, count).collect::<Vec<_>>(),
+                want,
+                "mask {mask:b}, count {count}"
+            );
+        }
+    }
 }

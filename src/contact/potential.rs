@@ -162,6 +162,41 @@ fn integrate_uv(poly: &ElementPolygon, f: impl Fn(&[f64; 6]) -> f64, with_area: 
     out
 }
 
+/// The range and the sum of each λ over a polygon's vertices.
+struct LambdaStats {
+    lo: [f64; 4],
+    hi: [f64; 4],
+    sum: [f64; 4],
+}
+
+/// [`LambdaStats`] of `poly` in one pass (selects rather than `f64::min`/`max`, whose NaN
+/// rule costs more).
+#[inline]
+fn lambda_stats(poly: &ElementPolygon) -> LambdaStats {
+    let mut st = LambdaStats {
+        lo: [f64::INFINITY; 4],
+        hi: [f64::NEG_INFINITY; 4],
+        sum: [0.0; 4],
+    };
+    for v in &poly.verts[..poly.len] {
+        for m in 0..4 {
+            let x = v[2 + m];
+            st.lo[m] = if x < st.lo[m] { x } else { st.lo[m] };
+            st.hi[m] = if x > st.hi[m] { x } else { st.hi[m] };
+            st.sum[m] += x;
+        }
+    }
+    st
+}
+
+/// The two indices of 0..4 other than `c` and `k` (c ≠ k), without a loop that tests each.
+#[inline]
+fn others(c: usize, k: usize) -> [usize; 2] {
+    // Bit i of `rest` set for the two indices left; the lowest, then the highest.
+    let rest = 0b1111 & !(1u32 << c) & !(1u32 << k);
+    [rest.trailing_zeros() as usize, 31 - rest.leading_zeros() as usize]
+}
+
 /// The smallest and largest value of `f` over the vertices of `poly`.
 #[inline]
 fn range(poly: &ElementPolygon, f: impl Fn(&[f64; 6]) -> f64) -> (f64, f64) {
@@ -199,43 +234,46 @@ pub fn polygon_in_tetra(
             out[2 + m] = linear_on_face(&[corner[0][m], corner[1][m], corner[2][m]], u, v);
         }
     }
-    for m in 2..6 {
-        // The range of λ_m over the vertices, without a branch per vertex.
-        let (lo, hi) = range(lam, |v| v[m]);
-        if hi <= 0.0 {
+    // T is {λ_m ≥ 0}. One pass over the vertices gives every λ's range (and their sums, for
+    // the vertex mean below); it is taken again only after a cut.
+    let mut stats = lambda_stats(lam);
+    for m in 0..4 {
+        if stats.hi[m] <= 0.0 {
             return PolygonIntegrals::default(); // wholly outside face m
         }
-        if lo < 0.0 {
-            lam.clip_into(tmp, |v| v[m]);
+        if stats.lo[m] < 0.0 {
+            lam.clip_into(tmp, |v| v[2 + m]);
             std::mem::swap(&mut lam, &mut tmp);
             if lam.is_empty() {
                 return PolygonIntegrals::default();
             }
+            stats = lambda_stats(lam);
         }
     }
     // λ_c: the smallest at the vertex mean, a point of the polygon.
-    let mut mean = [0.0; 4];
-    for v in &lam.verts[..lam.len] {
-        for m in 0..4 {
-            mean[m] += v[2 + m];
-        }
-    }
+    let mean = stats.sum;
     let mut c = 0;
     for m in 1..4 {
-        if mean[m] < mean[c] {
-            c = m;
-        }
+        c = if mean[m] < mean[c] { m } else { c };
     }
     let mut ig = integrate_uv(lam, |v| v[2 + c], true);
+    // min over the vertices of λ_k − λ_c, for every k at once.
+    let mut below = [f64::INFINITY; 4];
+    for v in &lam.verts[..lam.len] {
+        for k in 0..4 {
+            let d = v[2 + k] - v[2 + c];
+            below[k] = if d < below[k] { d } else { below[k] };
+        }
+    }
     for k in (0..4).filter(|&k| k != c) {
-        if range(lam, |v| v[2 + k] - v[2 + c]).0 >= 0.0 {
+        if below[k] >= 0.0 {
             continue;
         }
         // The sliver where λ_k is the smallest: λ_k ≤ λ_c and λ_k ≤ λ_m for the others.
         let (buf_a, buf_b) = sliver.split_at_mut(1);
         let (mut s, mut t) = (&mut buf_a[0], &mut buf_b[0]);
         lam.clip_into(s, |v| v[2 + c] - v[2 + k]);
-        for m in (0..4).filter(|&m| m != c && m != k) {
+        for m in others(c, k) {
             if s.is_empty() {
                 break;
             }
