@@ -611,6 +611,32 @@ overrides = { indenter = { speed_m_s = 0.025 } }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The kernel comparison on one tiny rubble: a variant that runs the base case again with the
+/// same kernel gives bitwise the same punch, so every difference is exactly zero and the
+/// report finds it within the bound.
+#[test]
+fn kernel_sweep_sets_a_rerun_beside_its_base_and_judges_it() {
+    let (dir, manifest) = sweep_folder(
+        "ke",
+        &one_rubble_manifest("ke", "kernel", "", "[[variants]]\nname = \"again\"\n"),
+    );
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
+    assert_eq!(done.len(), 2);
+    assert_eq!(done[0].summary.f_max_n, done[1].summary.f_max_n);
+    let md = std::fs::read_to_string(dir.join("ke.md")).unwrap();
+    let again = md
+        .lines()
+        .find(|l| l.starts_with("| a | 0.3 | again |"))
+        .unwrap_or_else(|| panic!("no rerun row: {md}"));
+    assert_eq!(again.matches("+0.000 %").count(), 4, "{again}");
+    assert!(again.contains("| 0.00e0 | 0.00e0 |"), "{again}");
+    assert!(
+        md.contains("Runs compared: 1;") && md.contains("within the bound"),
+        "{md}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Generations only (`report = "rubbles"`): two tiny seeds at the scenario's Δt and one of them
 /// again with a generation-only Δt; the report tabulates each keel, groups them by generation
 /// numerics and sets the seed's change beside the groups' spread.

@@ -42,6 +42,7 @@
 //! are held by [`lock`]s that are safe across the nodes of a shared file system.
 
 pub mod crosscheck_report;
+pub mod kernel_report;
 pub mod lock;
 pub mod rubbles_report;
 pub mod sensitivity_report;
@@ -86,6 +87,7 @@ pub const REPORTS: &[&str] = &[
     "study",
     "tradeoff",
     "sensitivity",
+    "kernel",
     "rubbles",
     "none",
 ];
@@ -740,6 +742,7 @@ pub fn run_stage(
             "study" => study_report::write(&root, &m, finished, &command),
             "tradeoff" => tradeoff_report::write(&root, &m, finished, &command),
             "sensitivity" => sensitivity_report::write(&root, &m, finished, &command),
+            "kernel" => kernel_report::write(&root, &m, finished, &command),
             _ => Ok(()),
         }?;
         Ok(finished.to_vec())
