@@ -636,6 +636,10 @@ fn cluster_options_that_would_write_other_directives_are_refused() {
             "no script was written"
         );
     }
+    // The scripts cover the whole manifest: --only would be silently ignored, so it is refused.
+    let (code, err) = keelsim(&["sweep", &m, "--slurm", &scripts, "--only", "a"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--only") && err.contains("--slurm"), "{err}");
     let (code, err) = keelsim(&["sweep", &m, "--slurm", &scripts, "--time=1-12:00:00"]);
     assert_eq!(code, Some(0), "{err}");
     let script = std::fs::read_to_string(dir.join("slurm").join("punch.sbatch")).unwrap();

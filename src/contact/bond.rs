@@ -8,7 +8,9 @@
 //! I₁, I₂ about t₁, t₂ and polar moment J = I₁ + I₂, an opening u_n, a slide u_s (in the
 //! plane), a twist θ_n and bending rotations θ₁, θ₂ of B relative to A give
 //!
-//!     F_n = −k_n A_b u_n,  F_s = −k_s A_b u_s,  M_n = −k_s J θ_n,  M_i = −k_n I_i θ_i
+//! ```text
+//! F_n = −k_n A_b u_n,  F_s = −k_s A_b u_s,  M_n = −k_s J θ_n,  M_i = −k_n I_i θ_i
+//! ```
 //!
 //! (the force and moment on B; A receives the opposite), the gradient of the elastic energy
 //! E = ½ k_n (A_b u_n² + Σ I_i θ_i²) + ½ k_s (A_b |u_s|² + J θ_n²). The opening at patch

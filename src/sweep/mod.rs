@@ -10,8 +10,9 @@
 //! name = "crosscheck"
 //! report = "crosscheck"          # "crosscheck", "table2", "study" (the reference's whole
 //!                                 # study), "tradeoff", "sensitivity" (changes against variant
-//!                                 # "base"), "rubbles" (generations only, no punch: frictions
-//!                                 # may be empty), or "none"
+//!                                 # "base"), "kernel" (the same cases by two kernels, against
+//!                                 # variant "base"), "rubbles" (generations only, no punch:
+//!                                 # frictions may be empty), or "none"
 //! reference_variant = "dt_half"   # tradeoff only: the variant errors are measured against
 //! frictions = [0.1, 0.3, 0.6]
 //! engines = ["native", "rapier"]
