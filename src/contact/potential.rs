@@ -169,22 +169,33 @@ struct LambdaStats {
     sum: [f64; 4],
 }
 
-/// [`LambdaStats`] of `poly` in one pass (selects rather than `f64::min`/`max`, whose NaN
-/// rule costs more).
-#[inline]
-fn lambda_stats(poly: &ElementPolygon) -> LambdaStats {
-    let mut st = LambdaStats {
-        lo: [f64::INFINITY; 4],
-        hi: [f64::NEG_INFINITY; 4],
-        sum: [0.0; 4],
-    };
-    for v in &poly.verts[..poly.len] {
+impl LambdaStats {
+    fn empty() -> Self {
+        LambdaStats {
+            lo: [f64::INFINITY; 4],
+            hi: [f64::NEG_INFINITY; 4],
+            sum: [0.0; 4],
+        }
+    }
+
+    /// Takes in vertex `v` (selects rather than `f64::min`/`max`, whose NaN rule costs more).
+    #[inline]
+    fn add(&mut self, v: &[f64; 6]) {
         for m in 0..4 {
             let x = v[2 + m];
-            st.lo[m] = if x < st.lo[m] { x } else { st.lo[m] };
-            st.hi[m] = if x > st.hi[m] { x } else { st.hi[m] };
-            st.sum[m] += x;
+            self.lo[m] = if x < self.lo[m] { x } else { self.lo[m] };
+            self.hi[m] = if x > self.hi[m] { x } else { self.hi[m] };
+            self.sum[m] += x;
         }
+    }
+}
+
+/// [`LambdaStats`] of `poly` in one pass.
+#[inline]
+fn lambda_stats(poly: &ElementPolygon) -> LambdaStats {
+    let mut st = LambdaStats::empty();
+    for v in &poly.verts[..poly.len] {
+        st.add(v);
     }
     st
 }
@@ -227,16 +238,17 @@ pub fn polygon_in_tetra(
     let (buf_a, buf_b) = element.split_at_mut(1);
     let (mut lam, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
     lam.len = poly.len;
+    // T is {λ_m ≥ 0}. The pass that sets the vertices' λ also gives every λ's range (and
+    // their sums, for the vertex mean below); they are taken again only after a cut.
+    let mut stats = LambdaStats::empty();
     for (out, p) in lam.verts.iter_mut().zip(&poly.verts[..poly.len]) {
         let (u, v) = (p[0], p[1]);
         *out = [u, v, 0.0, 0.0, 0.0, 0.0];
         for m in 0..4 {
             out[2 + m] = linear_on_face(&[corner[0][m], corner[1][m], corner[2][m]], u, v);
         }
+        stats.add(out);
     }
-    // T is {λ_m ≥ 0}. One pass over the vertices gives every λ's range (and their sums, for
-    // the vertex mean below); it is taken again only after a cut.
-    let mut stats = lambda_stats(lam);
     for m in 0..4 {
         if stats.hi[m] <= 0.0 {
             return PolygonIntegrals::default(); // wholly outside face m
