@@ -7,7 +7,7 @@
 //! to the pair's force |F| and torque scale |F| r (r the larger bounding radius).
 
 use keelsim::checkpoint::SavedState;
-use keelsim::contact::reference::{Reference, TetraScratch};
+use keelsim::contact::reference::{Reference, ReferenceScratch};
 use keelsim::contact::{block_pair, block_pair_with, FaceSet, PairScratch, PairWrench};
 use nalgebra::Vector3;
 
@@ -21,7 +21,7 @@ fn compare_state(path: &str) -> (f64, f64, usize) {
         .unwrap();
     w.refresh_geometry();
     let law = w.contact_law();
-    let (mut scratch, mut reference) = (PairScratch::default(), TetraScratch::default());
+    let (mut scratch, mut reference) = (PairScratch::default(), ReferenceScratch::default());
     let (mut worst_f, mut worst_t, mut touching) = (0.0f64, 0.0f64, 0);
     for &(i, j) in w.neighbour_pairs() {
         let (a, b) = (w.body_view(i as usize), w.body_view(j as usize));

@@ -208,17 +208,16 @@ fn others(c: usize, k: usize) -> [usize; 2] {
     [rest.trailing_zeros() as usize, 31 - rest.leading_zeros() as usize]
 }
 
-/// The smallest and largest value of `f` over the vertices of `poly`.
+/// The smallest value of `f` over the vertices of `poly` (a select rather than `f64::min`,
+/// whose NaN rule costs more).
 #[inline]
-fn range(poly: &ElementPolygon, f: impl Fn(&[f64; 6]) -> f64) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+fn min_over(poly: &ElementPolygon, f: impl Fn(&[f64; 6]) -> f64) -> f64 {
+    let mut lo = f64::INFINITY;
     for v in &poly.verts[..poly.len] {
         let x = f(v);
-        // Selects (minsd, maxsd) rather than f64::min/max, whose NaN rule costs more.
         lo = if x < lo { x } else { lo };
-        hi = if x > hi { x } else { hi };
     }
-    (lo, hi)
+    lo
 }
 
 /// ∫ φ_T dΓ, ∫ φ_T x dΓ and the area over the part of the face polygon `poly` (in the
@@ -289,7 +288,7 @@ pub fn polygon_in_tetra(
             if s.is_empty() {
                 break;
             }
-            if range(s, |v| v[2 + m] - v[2 + k]).0 < 0.0 {
+            if min_over(s, |v| v[2 + m] - v[2 + k]) < 0.0 {
                 s.clip_into(t, |v| v[2 + m] - v[2 + k]);
                 std::mem::swap(&mut s, &mut t);
             }

@@ -15,7 +15,7 @@ use nalgebra::{Point3, Vector3};
 pub struct Reference;
 
 impl FaceKernel for Reference {
-    type Scratch = TetraScratch;
+    type Scratch = ReferenceScratch;
 
     /// The part of face `tri` inside the target block's face planes, in 3D positions, then
     /// [`polygon_in_tetra`] on each candidate element whose box meets it.
@@ -24,25 +24,42 @@ impl FaceKernel for Reference {
         n: &Vector3<f64>,
         target: &BlockShape,
         c: &FaceCandidate,
-        scratch: &mut TetraScratch,
+        scratch: &mut ReferenceScratch,
         emit: &mut impl FnMut(usize, &PolygonIntegrals),
     ) -> u32 {
-        let mut faces = scratch.faces;
+        let ReferenceScratch { faces, tetra } = scratch;
         let start = tri.map(|x| x.coords.into());
-        let Some(poly) = cut_to_block(tri, target, c, &mut faces, start, |(pn, po), _, v| {
+        let Some(poly) = cut_to_block(tri, target, c, faces, start, |(pn, po), _, v| {
             po - (pn.x * v[0] + pn.y * v[1] + pn.z * v[2])
         }) else {
             return 0;
         };
         let bounds = polygon_bounds(poly.verts[..poly.len].iter().map(|v| Point3::new(v[0], v[1], v[2])));
-        over_elements(target, c, bounds, emit, |tet| polygon_in_tetra(poly, n, tet, scratch))
+        over_elements(target, c, bounds, emit, |tet| polygon_in_tetra(poly, n, tet, tetra))
     }
 }
 
-/// Polygons reused by [`polygon_in_tetra`] and the cut of a face to the block.
+/// Polygons reused by the reference kernel: the face cut to the block, and those of
+/// [`polygon_in_tetra`].
+#[derive(Clone, Copy)]
+pub struct ReferenceScratch {
+    faces: [PositionPolygon; 2],
+    tetra: TetraScratch,
+}
+
+impl Default for ReferenceScratch {
+    fn default() -> Self {
+        ReferenceScratch {
+            faces: [PositionPolygon::empty(); 2],
+            tetra: TetraScratch::default(),
+        }
+    }
+}
+
+/// Polygons reused by [`polygon_in_tetra`] (one set per thread), so that no polygon is
+/// zeroed per call.
 #[derive(Clone, Copy)]
 pub struct TetraScratch {
-    faces: [PositionPolygon; 2],
     lam: LambdaPolygon,
     tmp: LambdaPolygon,
     levels: [LambdaPolygon; 6],
@@ -51,7 +68,6 @@ pub struct TetraScratch {
 impl Default for TetraScratch {
     fn default() -> Self {
         TetraScratch {
-            faces: [PositionPolygon::empty(); 2],
             lam: LambdaPolygon::empty(),
             tmp: LambdaPolygon::empty(),
             levels: [LambdaPolygon::empty(); 6],
@@ -59,7 +75,8 @@ impl Default for TetraScratch {
     }
 }
 
-/// As [`triangle_in_tetra`] for a convex planar polygon.
+/// ∫ φ_T dΓ, ∫ φ_T x dΓ and the area over the part of the convex planar polygon `poly`
+/// inside element `target` (all in the target's frame).
 ///
 /// The clipping works in the target's barycentric coordinates: T is {λ_m ≥ 0}, and on its
 /// sub-tetrahedron k (where λ_k is the smallest) φ = 4 λ_k. The part inside T is split by a
@@ -74,7 +91,7 @@ pub fn polygon_in_tetra(
     target: &Tetra,
     scratch: &mut TetraScratch,
 ) -> PolygonIntegrals {
-    let TetraScratch { lam, tmp, levels, .. } = scratch;
+    let TetraScratch { lam, tmp, levels } = scratch;
     // Ping-pong between the two buffers by swapping the references, not the polygons.
     let (mut lam, mut tmp) = (lam, tmp);
     lam.len = poly.len;

@@ -157,7 +157,7 @@ impl Setup {
             value: p.delta_max.to_string(),
             allowed: format!(
                 "must be at most {reach:.3} m, the rubble's reach: its lowest block lies {reach:.3} m below the indenter's bottom (the punch would take {:.4e} s simulated at indenter.speed_m_s = {})",
-                punch_duration_s(p.delta_max, motion.speed, motion.acceleration),
+                motion.time_to_reach(p.delta_max),
                 motion.speed
             ),
         }
@@ -167,17 +167,6 @@ impl Setup {
     /// A fresh world of the scenario (blocks laid out for release, or as listed).
     pub fn build(&self) -> Result<World, LoadError> {
         Ok(self.scenario.build(&self.name)?.0)
-    }
-}
-
-/// Simulated time (s) the indenter takes to be pushed `delta` (m) from rest at `acceleration`
-/// (m/s²) up to `speed` (m/s) (`IndenterMotion`).
-pub fn punch_duration_s(delta: f64, speed: f64, acceleration: f64) -> f64 {
-    let ramp = speed * speed / (2.0 * acceleration);
-    if delta <= ramp {
-        (2.0 * delta / acceleration).sqrt()
-    } else {
-        speed / acceleration + (delta - ramp) / speed
     }
 }
 

@@ -67,6 +67,21 @@ impl IndenterMotion {
         }
     }
 
+    /// Time after `start_time` (s) at which the displacement reaches `delta` (m), the inverse
+    /// of [`Self::displacement_and_speed`] below `max_displacement`: √(2δ/a) during the
+    /// acceleration, v/a + (δ − v²/2a)/v after it; infinite when the indenter does not move.
+    pub fn time_to_reach(&self, delta: f64) -> f64 {
+        if self.speed <= 0.0 {
+            return f64::INFINITY;
+        }
+        let ramp = self.speed * self.speed / (2.0 * self.acceleration);
+        if delta <= ramp {
+            (2.0 * delta / self.acceleration).sqrt()
+        } else {
+            self.speed / self.acceleration + (delta - ramp) / self.speed
+        }
+    }
+
     /// Downward displacement δ(t) (m) and downward speed (m/s) at time t.
     pub fn displacement_and_speed(&self, t: f64) -> (f64, f64) {
         if !(t > self.start_time) || self.speed <= 0.0 {
@@ -287,6 +302,23 @@ impl Boundary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_time_to_reach_a_displacement_inverts_the_motion() {
+        let m = IndenterMotion {
+            start_time: 1.0,
+            speed: 0.05,
+            acceleration: 0.025,
+            max_displacement: 10.0,
+        };
+        // 0.02 m falls in the 2 s ramp (0.05 m), 0.5 m after it.
+        for delta in [0.02, 0.5] {
+            let (d, _) = m.displacement_and_speed(m.start_time + m.time_to_reach(delta));
+            assert!((d - delta).abs() < 1e-12, "{delta}: {d}");
+        }
+        let held = IndenterMotion { speed: 0.0, ..m };
+        assert_eq!(held.time_to_reach(0.1), f64::INFINITY);
+    }
 
     #[test]
     fn indenter_accelerates_then_moves_at_constant_speed() {
