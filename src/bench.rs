@@ -205,8 +205,11 @@ pub struct StepBench {
     pub clippings_per_step: f64,
     /// Median wall time of one step (s).
     pub median_step: f64,
-    /// Fractions of the time in integration, geometry, broad phase, block contacts, boundary contacts.
-    pub fractions: [f64; 5],
+    /// Fractions of the time in integration, geometry, broad phase, block contacts, boundary
+    /// contacts, bonds.
+    pub fractions: [f64; 6],
+    /// Intact bonds at the end (0 without bonds).
+    pub bonds: usize,
 }
 
 impl std::fmt::Display for StepBench {
@@ -216,7 +219,11 @@ impl std::fmt::Display for StepBench {
             f,
             "{} blocks, {} tetrahedra, {} candidate pairs, {} touching block pairs, {} active element pairs, {:.1} pair searches and {:.0} clippings per step: median step {:.2} ms ({:.2} µs per touching pair); integration {:.1} %, geometry {:.1} %, broad phase {:.1} %, block contacts {:.1} %, boundary contacts {:.1} %",
             self.blocks, self.tetrahedra, self.candidate_pairs, self.active_block_pairs, self.active_element_pairs, self.searches_per_step, self.clippings_per_step, self.median_step * 1e3, self.median_step * 1e6 / self.active_block_pairs.max(1) as f64, p[0], p[1], p[2], p[3], p[4]
-        )
+        )?;
+        if self.bonds > 0 {
+            write!(f, ", {} bonds {:.1} %", self.bonds, p[5])?;
+        }
+        Ok(())
     }
 }
 
@@ -237,17 +244,22 @@ pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: us
 
 /// Times `steps` steps (after `warmup`) of a saved state (a generated rubble or a checkpoint),
 /// `repeats` times, with water drag off, the indenter as saved and the given contact skin
-/// (`None`: every pair searched in full at every step).
+/// (`None`: every pair searched in full at every step), its contacts frozen into bonds by
+/// `bonds` if given.
 pub fn saved_state_timing(
     path: &std::path::Path,
     warmup: u64,
     steps: u64,
     repeats: usize,
     contact_skin: Option<f64>,
+    bonds: Option<&crate::contact::bond_set::Freezing>,
 ) -> Result<StepBench, String> {
     let mut w = crate::checkpoint::SavedState::load(path)?.restore()?;
     w.drag = None;
     w.contact_skin = contact_skin;
+    if let Some(rule) = bonds {
+        w.freeze_bonds(rule).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
     time_steps(w, f64::NAN, warmup, steps, repeats).map_err(|e| format!("{}: {e}", path.display()))
 }
 
@@ -277,6 +289,7 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
         d(t.broad_phase, before.broad_phase),
         d(t.block_contacts, before.block_contacts),
         d(t.boundary_contacts, before.boundary_contacts),
+        d(t.bonds, before.bonds),
     ];
     let total: f64 = parts.iter().sum();
     Ok(StepBench {
@@ -290,5 +303,6 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
         clippings_per_step: clippings as f64 / (steps as f64 * repeats as f64),
         median_step: median(&mut per_step),
         fractions: parts.map(|p| p / total),
+        bonds: w.bonds.as_ref().map_or(0, |b| b.counts().intact),
     })
 }

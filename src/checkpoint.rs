@@ -55,6 +55,9 @@ pub struct SavedState {
     /// Blocks held fixed (`World::fix_blocks`); empty: every block moves.
     #[serde(default)]
     pub fixed: Vec<bool>,
+    /// The freeze bonds (absent from the file when there are none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bonds: Option<crate::contact::bond_set::BondSet>,
     /// Free-form data of the phase that wrote it (e.g. the punch's progress).
     pub phase: serde_json::Value,
 }
@@ -99,6 +102,7 @@ impl SavedState {
             boundary_force: w.boundary_force.iter().map(a3).collect(),
             boundary_torque: w.boundary_torque.iter().map(a3).collect(),
             fixed: w.fixed_mask().to_vec(),
+            bonds: w.bonds.clone(),
             phase,
         }
     }
@@ -130,6 +134,8 @@ impl SavedState {
         let mut w =
             World::new(shapes, &inits, self.boundaries.clone(), self.physics, numerics).map_err(|e| e.to_string())?;
         w.numerics = self.numerics;
+        w.bonds = self.bonds.clone();
+        w.critical_step = w.critical_step_with(&self.numerics);
         w.warnings.clear();
         w.drag = self.drag;
         w.time = self.time;

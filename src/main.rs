@@ -217,6 +217,10 @@ enum Command {
         /// (no contact cache), the same forces at the cost the cache saves.
         #[arg(long, requires = "state")]
         full_search: bool,
+        /// Also time the saved state with its contacts frozen into bonds with the defaults
+        /// of `[bonds]` (docs/scenario.md).
+        #[arg(long, requires = "state")]
+        bonded: bool,
     },
 }
 
@@ -623,6 +627,7 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             kernel_samples,
             state,
             full_search,
+            bonded,
         } => {
             outln!("keelsim bench on {} threads", rayon::current_num_threads());
             for (name, rate, active) in keelsim::bench::kernel_throughput(kernel_samples) {
@@ -637,13 +642,19 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             }
             if let Some(path) = state {
                 let skin = keelsim::world::DEFAULT_CONTACT_SKIN;
-                let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin))
+                let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), None)
                     .map_err(|e| anyhow::anyhow!(e))?;
                 outln!("saved state {}: {b}", path.display());
                 if full_search {
-                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, None)
+                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, None, None)
                         .map_err(|e| anyhow::anyhow!(e))?;
                     outln!("saved state {}, full search: {b}", path.display());
+                }
+                if bonded {
+                    let rule = keelsim::contact::bond_set::Freezing::default();
+                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), Some(&rule))
+                        .map_err(|e| anyhow::anyhow!(e))?;
+                    outln!("saved state {}, bonded: {b}", path.display());
                 }
             }
             Ok(())

@@ -99,6 +99,48 @@ pub struct Summary {
     /// (α in degrees, F_α in N).
     pub cone_buoyancy_n: Vec<(f64, f64)>,
     pub at_delta: Vec<AtDelta>,
+    /// A bonded punch only (`bonds.csv`): its bonds and the record's peak and residual.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bonded: Option<BondedSummary>,
+}
+
+/// What a bonded punch adds to its summary.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct BondedSummary {
+    /// The bonds at the punch's start, and broken by tension and by shear at its end.
+    pub bonds_formed: usize,
+    pub broken_tension: usize,
+    pub broken_shear: usize,
+    /// The plug's net buoyancy at the end of the record (N; see `experiment::punch::plug_buoyancy`).
+    pub plug_buoyancy_end_n: f64,
+    pub peak: Option<analysis::PeakResidual>,
+}
+
+/// The bonds' record of a bonded punch: the first row's and the last row's counts (bonds
+/// formed, broken by tension, by shear) and the last plug buoyancy. None without `bonds.csv`.
+pub fn read_bonds(dir: &Path) -> Result<Option<(usize, usize, usize, f64)>, String> {
+    let path = RunFolder::new(dir).bonds_csv();
+    if !path.exists() {
+        return Ok(None);
+    }
+    let mut rdr = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut last = None;
+    let mut formed = None;
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| format!("{}: {e}", path.display()))?;
+        let n = |k: usize| {
+            rec[k]
+                .parse::<f64>()
+                .map_err(|e| format!("{}: column {k}: {e}", path.display()))
+        };
+        let (intact, t, s, plug) = (n(2)?, n(4)?, n(5)?, n(6)?);
+        formed.get_or_insert((intact + t + s) as usize);
+        last = Some((t as usize, s as usize, plug));
+    }
+    Ok(match (formed, last) {
+        (Some(f), Some((t, s, plug))) => Some((f, t, s, plug)),
+        _ => None,
+    })
 }
 
 fn default_slip_epsilon() -> f64 {
@@ -631,6 +673,13 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         tau_delta0_pa: tau,
         cone_buoyancy_n: cones,
         at_delta,
+        bonded: read_bonds(dir)?.map(|(formed, t, s, plug)| BondedSummary {
+            bonds_formed: formed,
+            broken_tension: t,
+            broken_shear: s,
+            plug_buoyancy_end_n: plug,
+            peak: analysis::peak_residual(&deltas, &forces, rule.window, d, keel.h_delta0_m),
+        }),
     };
     // Written whole: a sweep in another process reads every summary.json it finds.
     let text = serde_json::to_string_pretty(&summary).map_err(err)?;

@@ -53,6 +53,10 @@ pub struct PunchSettings {
     /// rule of `settle_at_lower_friction`; see `experiment::settle_friction`).
     #[serde(default)]
     pub settle_friction: Option<f64>,
+    /// Freeze the contacts into bonds when the punch starts (`[bonds]` with
+    /// `freeze_at = "punch_start"`); None: unbonded.
+    #[serde(skip)]
+    pub bonds: Option<crate::contact::bond_set::Freezing>,
 }
 
 /// rapier's friction model (its `FrictionModel`).

@@ -9,23 +9,33 @@
 //!    order so the result does not depend on the thread count; plus buoyancy. Each listed
 //!    pair clips only the faces its contact cache holds, and is searched in full again when
 //!    its blocks have moved relative to each other by the skin (`contact_skin`);
+//!    Then the freeze bonds, if any were formed (method §2.7): each intact bond's force and
+//!    moment from the relative motion of its blocks, beside the contact law (whose
+//!    compression across the bond enters its shear strength); a bond that fails here
+//!    transmits nothing from this evaluation on;
 //! 6. half kick with the new forces;
 //! 7. stability check (finite state, speeds below `Numerics::max_speed`).
 //!
 //! Damping and friction in stage 5 see the half-step velocities of stage 1.
 
 use crate::broad_phase::NeighbourList;
+use crate::contact::bond::BondPatch;
+use crate::contact::bond_set::{Bond, BondCounts, BondEnd, BondSet, BondState, BondWrench, Freezing, Pose};
 use crate::contact::{
     block_boundary, block_pair, block_pair_cached, BodyView, BoundaryWrench, ContactLaw, FaceSet, PairCache,
     PairScratch, PairWrench,
 };
 use crate::dynamics::stability::{critical_time_step, CriticalStep};
 use crate::dynamics::{integrator, Bodies, Numerics, Physics};
+use crate::geometry::overlap::{overlap_vertices, planar_outline, PlacedBlock};
 use crate::geometry::BlockShape;
 use crate::scene::buoyancy::buoyancy;
 use crate::scene::drag::WaterDrag;
 use crate::scene::Boundary;
+use crate::scene::BoundaryKind;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -132,6 +142,7 @@ pub struct StageTimings {
     pub broad_phase: Duration,
     pub block_contacts: Duration,
     pub boundary_contacts: Duration,
+    pub bonds: Duration,
 }
 
 /// Counts from the last force evaluation.
@@ -184,6 +195,9 @@ pub struct World {
     /// forces are bitwise the same for any skin and with `None` (every pair searched in full
     /// at every step).
     pub contact_skin: Option<f64>,
+    /// The freeze bonds (method §2.7), once `freeze_bonds` has formed them; `None`: the
+    /// contacts are unbonded and the step has no bond stage.
+    pub bonds: Option<BondSet>,
     /// Blocks held fixed (see `fix_blocks`); empty: every block moves.
     fixed: Vec<bool>,
     buoyancy: Vec<Vector3<f64>>,
@@ -203,6 +217,7 @@ pub struct World {
     /// Clipping scratch of the calling thread's path (kept so that no step allocates it).
     serial_scratch: PairScratch,
     boundary_results: Vec<BoundaryWrench>,
+    bond_results: Vec<Option<BondWrench>>,
     total_force: Vec<Vector3<f64>>,
     total_torque: Vec<Vector3<f64>>,
 }
@@ -240,6 +255,7 @@ impl World {
             numerics.penalty,
             numerics.damping,
             numerics.boundary_potential_depth,
+            0.0,
         );
         let mut warnings = Vec::new();
         if let Some(est) = &critical_step {
@@ -304,6 +320,7 @@ impl World {
             drag: None,
             parallelism: Parallelism::default(),
             contact_skin: Some(DEFAULT_CONTACT_SKIN),
+            bonds: None,
             fixed: Vec::new(),
             face_area: bodies_face_area,
             buoyancy: buoy,
@@ -318,6 +335,7 @@ impl World {
             pair_results: Vec::new(),
             serial_scratch: PairScratch::default(),
             boundary_results: vec![BoundaryWrench::default(); n * nb],
+            bond_results: Vec::new(),
             total_force: vec![Vector3::zeros(); n],
             total_torque: vec![Vector3::zeros(); n],
         };
@@ -331,12 +349,7 @@ impl World {
     /// Replaces the numerical parameters mid-run (e.g. generation-only numerics), with the
     /// same critical-step check as at set-up.
     pub fn set_numerics(&mut self, numerics: Numerics) -> Result<(), SetupError> {
-        let est = critical_time_step(
-            &self.shapes,
-            numerics.penalty,
-            numerics.damping,
-            numerics.boundary_potential_depth,
-        );
+        let est = self.critical_step_with(&numerics);
         if let Some(est) = &est {
             if numerics.dt > est.dt && !numerics.allow_dt_above_estimate {
                 return Err(SetupError::TimeStepTooLarge {
@@ -353,6 +366,130 @@ impl World {
         self.critical_step = est;
         self.numerics = numerics;
         Ok(())
+    }
+
+    /// The critical time-step estimate of this world's shapes and bonds with `numerics`.
+    pub fn critical_step_with(&self, numerics: &Numerics) -> Option<CriticalStep> {
+        critical_time_step(
+            &self.shapes,
+            numerics.penalty,
+            numerics.damping,
+            numerics.boundary_potential_depth,
+            self.bonds.as_ref().map_or(0.0, BondSet::stiffness_bound),
+        )
+    }
+
+    /// Freezes the contacts of the current state into bonds (method §2.7): each block pair
+    /// whose blocks overlap is drawn with probability `rule.fraction` (in the neighbour
+    /// list's pair order, from `rule.seed`) and bonded over `rule.area_ratio` of the patch of
+    /// its common volume; with `rule.to_sheet`, so is each block pressing into the sheet's
+    /// underside away from its hole. Leaves the forces of the state alone. Replaces any bonds
+    /// there were. Refuses (and forms none) when the bond stiffness puts Δt above the
+    /// critical estimate, unless `numerics.allow_dt_above_estimate` is set.
+    pub fn freeze_bonds(&mut self, rule: &Freezing) -> Result<BondCounts, SetupError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(rule.seed);
+        let mut bonds = Vec::new();
+        for &(i, j) in self.neighbours.pairs() {
+            let (i, j) = (i as usize, j as usize);
+            let ((lo_a, hi_a), (lo_b, hi_b)) = (&self.aabbs[i], &self.aabbs[j]);
+            if !crate::contact::pair::overlaps(lo_a, hi_a, lo_b, hi_b) {
+                continue;
+            }
+            let (a, b) = (self.placed(i), self.placed(j));
+            let points = overlap_vertices(&a, &b);
+            if points.is_empty() || rng.random::<f64>() >= rule.fraction {
+                continue;
+            }
+            let normals: Vec<_> = a.planes.iter().chain(&b.planes).map(|(n, _)| *n).collect();
+            let towards = self.bodies.position[j] - self.bodies.position[i];
+            let poses = (&self.pose(i), &self.pose(j));
+            bonds.extend(bond_over(
+                &points,
+                &normals,
+                &towards,
+                rule.area_ratio,
+                i,
+                BondEnd::Block(j as u32),
+                poses,
+            ));
+        }
+        if rule.to_sheet {
+            for (k, bd) in self.boundaries.iter().enumerate() {
+                let BoundaryKind::Sheet {
+                    bottom_y, hole_radius, ..
+                } = bd.kind
+                else {
+                    continue;
+                };
+                for j in 0..self.bodies.len() {
+                    if self.aabbs[j].1.y <= bottom_y {
+                        continue;
+                    }
+                    let corners = sheet_underside(&self.aabbs[j], bottom_y);
+                    let points = overlap_vertices(&self.placed(j), &sheet_ice(&corners));
+                    if points.is_empty() || rng.random::<f64>() >= rule.fraction {
+                        continue;
+                    }
+                    if points.iter().all(|p| p.x.hypot(p.z) > hole_radius) {
+                        let poses = (&self.pose(j), &Pose::WORLD);
+                        bonds.extend(bond_over(
+                            &points,
+                            &[Vector3::y()],
+                            &Vector3::y(),
+                            rule.area_ratio,
+                            j,
+                            BondEnd::Boundary(k as u32),
+                            poses,
+                        ));
+                    }
+                }
+            }
+        }
+        let set = BondSet {
+            law: (&rule.law).into(),
+            area_ratio: rule.area_ratio,
+            formed_at_s: self.time,
+            bonds,
+        };
+        let counts = set.counts();
+        let previous = self.bonds.replace(set);
+        let est = self.critical_step_with(&self.numerics);
+        if let Some(est) = &est {
+            if self.numerics.dt > est.dt && !self.numerics.allow_dt_above_estimate {
+                self.bonds = previous;
+                return Err(SetupError::Invalid(format!(
+                    "numerics.dt_s = {:e} s exceeds the critical time step estimate {:.4e} s of the bonded rubble (bonds.normal_stiffness_n_m3 = {:e}, bonds.shear_stiffness_n_m3 = {:e}, bonds.area_ratio = {}); use dt_s ≤ {:e} or softer bonds",
+                    self.numerics.dt, est.dt, rule.law.normal_stiffness, rule.law.shear_stiffness, rule.area_ratio, round_down(est.dt)
+                )));
+            }
+        }
+        self.critical_step = est;
+        Ok(counts)
+    }
+
+    /// Block j as the overlap geometry takes it: world vertices, boundary triangles, planes.
+    fn placed(&self, j: usize) -> PlacedBlock<'_> {
+        let sh = &self.shapes[self.bodies.shape[j] as usize];
+        let (r, c) = (&self.bodies.rotation[j], &self.bodies.position[j]);
+        PlacedBlock {
+            vertices: self.block_vertices(j),
+            triangles: sh.boundary.iter().map(|t| t.vertices).collect(),
+            planes: sh
+                .face_planes
+                .iter()
+                .map(|(n, o)| {
+                    let n = r * n;
+                    (n, o + n.dot(c))
+                })
+                .collect(),
+        }
+    }
+
+    fn pose(&self, j: usize) -> Pose {
+        Pose {
+            position: self.bodies.position[j],
+            orientation: self.bodies.orientation[j],
+        }
     }
 
     /// Holds the blocks with `mask[j]` fixed: a far field the scene does not need to move
@@ -537,6 +674,11 @@ impl World {
             self.boundary_results = results;
         }
         self.timings.boundary_contacts += t1.elapsed();
+        if self.bonds.is_some() {
+            let t2 = Instant::now();
+            self.bond_wrenches();
+            self.timings.bonds += t2.elapsed();
+        }
 
         // Deterministic reduction, in pair and block order.
         let b = &mut self.bodies;
@@ -577,6 +719,32 @@ impl World {
                 }
             }
         }
+        if let Some(set) = &mut self.bonds {
+            for (bond, w) in set.bonds.iter_mut().zip(&self.bond_results) {
+                let Some(w) = w else { continue };
+                let a = bond.a as usize;
+                b.contact_force[a] -= w.force_b;
+                b.contact_torque[a] += w.torque_a;
+                match bond.b {
+                    BondEnd::Block(j) => {
+                        b.contact_force[j as usize] += w.force_b;
+                        b.contact_torque[j as usize] += w.torque_b;
+                    }
+                    BondEnd::Boundary(k) => {
+                        let k = k as usize;
+                        let p_ref = self.boundaries[k].reference_point(self.time).coords;
+                        self.boundary_force[k] += w.force_b;
+                        self.boundary_torque[k] += w.torque_b - p_ref.cross(&w.force_b);
+                    }
+                }
+                bond.state = match w.response.broken {
+                    Some(mode) => BondState::Broken { mode, time: self.time },
+                    None => BondState::Intact {
+                        damage: w.response.damage,
+                    },
+                };
+            }
+        }
         for j in 0..b.len() {
             self.total_force[j] = b.contact_force[j] + self.buoyancy[j];
             self.total_torque[j] = b.contact_torque[j];
@@ -594,6 +762,43 @@ impl World {
         }
         self.omega = omega;
         self.stats = stats;
+    }
+
+    /// Stage 5, bonds: the wrench of every intact bond at the current poses, with the force
+    /// of its blocks' contact from this evaluation (block pairs, then boundaries), in
+    /// parallel above `parallelism.min_pairs` bonds (each bond alone; reduced in bond order).
+    /// A bond between two fixed bodies (blocks held by `fix_blocks`, or a boundary) is skipped.
+    fn bond_wrenches(&mut self) {
+        let mut results = std::mem::take(&mut self.bond_results);
+        let this = &*self;
+        let set = this.bonds.as_ref().expect("called with bonds");
+        let law = set.law.law();
+        let pairs = this.neighbours.pairs();
+        let nb = this.boundaries.len();
+        let eval = |bond: &Bond| {
+            let a = bond.a as usize;
+            let (pb, b_fixed, contact) = match bond.b {
+                BondEnd::Block(j) => (
+                    this.pose(j as usize),
+                    this.is_fixed(j as usize),
+                    pairs
+                        .binary_search(&(bond.a, j))
+                        .map_or(Vector3::zeros(), |k| this.pair_results[k].force),
+                ),
+                BondEnd::Boundary(k) => (Pose::WORLD, true, this.boundary_results[a * nb + k as usize].force),
+            };
+            if b_fixed && this.is_fixed(a) {
+                return None;
+            }
+            bond.wrench(&law, &this.pose(a), &pb, &contact)
+        };
+        if set.bonds.len() < this.parallelism.min_pairs {
+            results.clear();
+            results.extend(set.bonds.iter().map(eval));
+        } else {
+            set.bonds.par_iter().map(eval).collect_into_vec(&mut results);
+        }
+        self.bond_results = results;
     }
 
     /// Stage 7: stop on a non-finite state or a block faster than `max_speed`.
@@ -745,6 +950,55 @@ impl World {
     /// Index of the boundary named `name`.
     pub fn boundary_index(&self, name: &str) -> Option<usize> {
         self.boundaries.iter().position(|b| b.name == name)
+    }
+}
+
+/// The bond over a common volume with vertices `points` between block `a` and `b` at poses
+/// `poses`: its patch (`area_ratio` of the volume's outline across the thinnest of `normals`,
+/// see `geometry::overlap`) with normal along `towards`. `None` for a patch without area or bending stiffness.
+fn bond_over(
+    points: &[Point3<f64>],
+    normals: &[Vector3<f64>],
+    towards: &Vector3<f64>,
+    area_ratio: f64,
+    a: usize,
+    b: BondEnd,
+    poses: (&Pose, &Pose),
+) -> Option<Bond> {
+    let outline = planar_outline(points, normals, towards)?;
+    let (patch, centroid, angle): (BondPatch, _, _) = BondPatch::of_polygon(&outline.outline, area_ratio)?;
+    let [i1, i2] = patch.second_moments;
+    if !(patch.area > 0.0 && i1 > 0.0 && i2 > 0.0 && patch.radius.is_finite()) {
+        return None;
+    }
+    // The patch frame [n t₁ t₂]: t₁, t₂ the outline's principal axes (e₁, e₂ turned by angle).
+    let (e1, e2, n) = (outline.axes.column(0), outline.axes.column(1), outline.normal());
+    let (s, c) = angle.sin_cos();
+    let t1 = e1 * c + e2 * s;
+    let t2 = e2 * c - e1 * s;
+    let frame = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+        nalgebra::Matrix3::from_columns(&[n, t1, t2]),
+    ));
+    Some(Bond::new(a as u32, b, poses, &outline.point(centroid), &frame, &patch))
+}
+
+/// A square of the sheet's underside (at `bottom_y`) reaching past the box `aabb` of a block.
+fn sheet_underside(aabb: &(Point3<f64>, Point3<f64>), bottom_y: f64) -> [Point3<f64>; 4] {
+    let (lo, hi) = (aabb.0 - Vector3::repeat(1.0), aabb.1 + Vector3::repeat(1.0));
+    [
+        Point3::new(lo.x, bottom_y, lo.z),
+        Point3::new(hi.x, bottom_y, lo.z),
+        Point3::new(hi.x, bottom_y, hi.z),
+        Point3::new(lo.x, bottom_y, hi.z),
+    ]
+}
+
+/// The sheet's ice (y ≥ bottom_y) over the square `underside`, for the overlap geometry.
+fn sheet_ice(underside: &[Point3<f64>; 4]) -> PlacedBlock<'_> {
+    PlacedBlock {
+        vertices: underside,
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        planes: vec![(-Vector3::y(), -underside[0].y)],
     }
 }
 

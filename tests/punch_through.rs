@@ -1,6 +1,8 @@
 //! The punch-through experiment end to end on a tiny scene: generation, the punch, the
 //! analysis and its files; interruption and resume; and the refusal of impossible scenes.
 
+mod common;
+
 use keelsim::experiment::phase::Control;
 use keelsim::experiment::{self, Plan};
 use keelsim::scenario::Scenario;
@@ -9,33 +11,7 @@ use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 /// 24 blocks of 0.6 ± 0.2 m in a 4 m pool under a 1 m indenter; punched 40 mm.
-const TINY: &str = r#"
-name = "tiny"
-[numerics]
-dt_s = 2e-4
-[pool]
-side_m = 4.0
-[sheet]
-[indenter]
-diameter_m = 1.0
-bottom_y_m = -0.05
-speed_m_s = 0.05
-acceleration_m_s2 = 0.025
-[rubble]
-seed = 3
-blocks = 24
-side_mean_m = 0.6
-side_half_range_m = 0.2
-release_fraction = 0.2
-settle_speed_m_s = 0.02
-min_duration_s = 0.5
-max_duration_s = 4.0
-[punch]
-friction = 0.3
-delta_max_m = 0.04
-field_deltas_m = [0.02, 0.04]
-snapshot_interval_m = 0.02
-"#;
+const TINY: &str = common::TINY;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("keelsim_{name}_{}", std::process::id()));

@@ -347,6 +347,7 @@ fn the_scenario_reference_lists_exactly_the_schemas_keys() {
         ("rubble", fields_of::<RubbleSection>()),
         ("punch", fields_of::<PunchSection>()),
         ("rapier", fields_of::<RapierSection>()),
+        ("bonds", fields_of::<BondsSection>()),
     ];
     // Every table of the schema is mapped above (a new one must be added, and documented).
     let mut top = fields_of::<Scenario>();
@@ -366,4 +367,47 @@ fn the_scenario_reference_lists_exactly_the_schemas_keys() {
         .collect();
     documented.sort();
     assert_eq!(documented, schema);
+}
+
+#[test]
+fn bad_bond_keys_are_refused_naming_the_key_and_what_is_allowed() {
+    let bonded = |keys: &str| format!("{GOOD}[bonds]\nfreeze_at = \"start\"\n{keys}\n");
+    for (keys, key, allowed) in [
+        ("cohesion_pa = -1.0", "bonds.cohesion_pa", "≥ 0"),
+        ("tensile_strength_pa = nan", "bonds.tensile_strength_pa", "≥ 0"),
+        ("friction_angle_deg = 90.0", "bonds.friction_angle_deg", "[0, 90)"),
+        ("normal_stiffness_n_m3 = 0.0", "bonds.normal_stiffness_n_m3", "> 0"),
+        ("area_ratio = 1.5", "bonds.area_ratio", "(0, 1]"),
+        ("fraction = -0.1", "bonds.fraction", "[0, 1]"),
+        ("softening_energy_j_m2 = 0.0", "bonds.softening_energy_j_m2", "> 0"),
+        ("freeze_at = \"later\"", "bonds.freeze_at", "punch_start"),
+    ] {
+        let text = if key == "bonds.freeze_at" {
+            format!("{GOOD}[bonds]\n{keys}\n")
+        } else {
+            bonded(keys)
+        };
+        let e = build_err(&text);
+        assert!(
+            e.contains("case.toml") && e.contains(key) && e.contains(allowed),
+            "{keys}: {e}"
+        );
+    }
+    // Freezing at the punch's start needs a punch.
+    let e = build_err(&format!("{GOOD}[bonds]\n"));
+    assert!(e.contains("bonds.freeze_at") && e.contains("[punch]"), "{e}");
+    // Bonds too stiff for the time step are refused with the estimate.
+    let e = build_err(&bonded("normal_stiffness_n_m3 = 1e14"));
+    assert!(
+        e.contains("critical time step") && e.contains("bonds.normal_stiffness_n_m3"),
+        "{e}"
+    );
+    // A good [bonds] on touching blocks freezes them at the start.
+    let two = GOOD.replace(
+        "position_m = [0.0, -0.1, 0.0]",
+        "position_m = [0.0, -0.1, 0.0]\n[[blocks]]\nsize_m = [1.1, 0.2, 1.1]\nposition_m = [0.0, -0.2999, 0.0]",
+    );
+    let sc = Scenario::parse(&format!("{two}[bonds]\nfreeze_at = \"start\"\n"), "two.toml").unwrap();
+    let (w, _) = sc.build("two.toml").unwrap();
+    assert_eq!(w.bonds.as_ref().unwrap().bonds.len(), 1);
 }

@@ -95,6 +95,40 @@ pub fn delta_at_level(d: &[f64], f: &[f64], rule: &PlateauRule, level: f64) -> O
     s.iter().position(|&x| x >= level).map(|i| d[i])
 }
 
+/// The peak and residual of a record that rises to a peak and drops (a bonded rubble).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PeakResidual {
+    /// F_P: the largest force smoothed over the plateau rule's window (N), at δ_P (m).
+    pub f_peak_n: f64,
+    pub delta_peak_m: f64,
+    /// F_R: the mean raw force over the last `RESIDUAL_SHARE` of the record (N).
+    pub f_residual_n: f64,
+    /// Azarnejad & Brown's strength (F_P − F_R)/(π d h_δ0) (Pa).
+    pub tau_peak_residual_pa: f64,
+}
+
+/// The share of the record's δ range, at its end, over which F_R is averaged.
+pub const RESIDUAL_SHARE: f64 = 0.2;
+
+/// F_P, δ_P and F_R of a record (see [`PeakResidual`]) with the smoothing window `window`
+/// (m), and the strength (F_P − F_R)/(π d h_δ0). `None` for an empty record.
+pub fn peak_residual(d: &[f64], f: &[f64], window: f64, indenter_diameter: f64, h_delta0: f64) -> Option<PeakResidual> {
+    if d.is_empty() || d.len() != f.len() {
+        return None;
+    }
+    let s = moving_average(d, f, window);
+    let (i_peak, &f_peak) = s.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    let from = d[d.len() - 1] - RESIDUAL_SHARE * (d[d.len() - 1] - d[0]);
+    let tail: Vec<f64> = d.iter().zip(f).filter(|(x, _)| **x >= from).map(|(_, y)| *y).collect();
+    let f_residual = tail.iter().sum::<f64>() / tail.len() as f64;
+    Some(PeakResidual {
+        f_peak_n: f_peak,
+        delta_peak_m: d[i_peak],
+        f_residual_n: f_residual,
+        tau_peak_residual_pa: (f_peak - f_residual) / (PI * indenter_diameter * h_delta0),
+    })
+}
+
 /// Shear strength on a cylindrical failure surface, τ_δ0 = F_MAX / (π d h_δ0) (Pa).
 pub fn tau_delta0(f_max: f64, indenter_diameter: f64, h_delta0: f64) -> f64 {
     f_max / (PI * indenter_diameter * h_delta0)
@@ -606,6 +640,31 @@ mod tests {
     fn shear_strength_porosity_and_cone_buoyancy_by_hand() {
         // 10 kN on a 4.7 m indenter over 2 m: τ = 10 000 / (π · 4.7 · 2) = 338.6 Pa.
         assert!((tau_delta0(1e4, 4.7, 2.0) - 338.627).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_record_that_peaks_and_drops_gives_its_peak_and_residual() {
+        // A triangle up to 300 kN at δ = 50 mm, down to 100 kN at 150 mm, flat to 700 mm.
+        let d: Vec<f64> = (1..=700).map(|i| i as f64 * 1e-3).collect();
+        let f: Vec<f64> = d
+            .iter()
+            .map(|&x| {
+                if x <= 0.05 {
+                    6e6 * x
+                } else if x <= 0.15 {
+                    3e5 - 2e6 * (x - 0.05)
+                } else {
+                    1e5
+                }
+            })
+            .collect();
+        let p = peak_residual(&d, &f, 0.005, 4.7, 2.0).unwrap();
+        assert!((p.delta_peak_m - 0.05).abs() < 1.5e-3, "{p:?}");
+        // Averaging over a window w centred on the apex lowers it by the slopes' mean × w/4:
+        // (6e6 + 2e6)/2 N/m × 1.25 mm = 5 kN.
+        assert!(p.f_peak_n <= 3e5 && 3e5 - p.f_peak_n <= 5e3 + 1e-6, "{p:?}");
+        assert!((p.f_residual_n - 1e5).abs() < 1e-6, "{p:?}");
+        assert!((p.tau_peak_residual_pa - (p.f_peak_n - 1e5) / (PI * 4.7 * 2.0)).abs() < 1e-9);
         // 2 m keel in a 20 m pool, δ0 = 0.1 m, 500 m³ of ice: V_r = 800 − π 2.35² 0.1.
         let vr = 800.0 - PI * 2.35f64.powi(2) * 0.1;
         assert!((porosity(2.0, 20.0, 4.7, 0.1, 500.0) - (vr - 500.0) / vr).abs() < 1e-15);

@@ -18,8 +18,13 @@
 //! the patch, σ(x) = −F_n/A_b − M₁ x₂/I₁ + M₂ x₁/I₂, and peaks at a vertex of the (convex)
 //! patch; the peak shear stress is
 //! τ = |F_s|/A_b + |M_n| r / J with r the patch's largest distance from its centroid.
-//! The bond fails in tension when the peak σ exceeds σ_t, in shear when τ exceeds
-//! τ_c = c + max(σ̄_c, 0) tan φ_b, σ̄_c = F_n/A_b the mean compression.
+//! Both criteria take the stress across the bonded interface: the bond's own and the
+//! pressure p_c = N_c/A_b of the blocks' contact force N_c, which a freeze bond formed where
+//! the blocks press together has across its patch (a direct shear test of a freeze bond
+//! measures its strength against the whole normal stress across the bonded interface).
+//! The bond fails in tension when the peak net tension σ − p_c exceeds σ_t, in shear when τ
+//! exceeds τ_c = c + max(σ̄_c, 0) tan φ_b, σ̄_c = p_c + F_n/A_b the mean compression. The
+//! contact's force itself is the contact law's; p_c only enters the criteria.
 //!
 //! Brittle by default: the bond is gone once a criterion is met. With a fracture energy G_f
 //! it softens linearly: once the load ratio s (the larger of σ/σ_t and τ/τ_c at the elastic
@@ -58,7 +63,7 @@ pub enum FailureMode {
 
 /// The bonded patch: its area, principal second moments and extent, and its vertices in the
 /// patch's principal frame (m), from which the peak normal stress is taken.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondPatch {
     /// A_b (m²).
     pub area: f64,
@@ -73,9 +78,9 @@ pub struct BondPatch {
 impl BondPatch {
     /// The patch of a convex polygon given by its vertices in any in-plane frame, scaled about
     /// its centroid by √`area_ratio` (so that its area is `area_ratio` times the polygon's),
-    /// returned with the rotation angle of its principal axes against that frame (rad).
-    /// `None` for a polygon without area.
-    pub fn of_polygon(vertices: &[[f64; 2]], area_ratio: f64) -> Option<(BondPatch, f64)> {
+    /// returned with its centroid in that frame and the rotation angle of its principal
+    /// axes against that frame (rad). `None` for a polygon without area.
+    pub fn of_polygon(vertices: &[[f64; 2]], area_ratio: f64) -> Option<(BondPatch, [f64; 2], f64)> {
         let n = vertices.len();
         if n < 3 || !(area_ratio > 0.0) {
             return None;
@@ -127,6 +132,7 @@ impl BondPatch {
                 radius,
                 vertices: local,
             },
+            [cx, cy],
             angle,
         ))
     }
@@ -138,11 +144,13 @@ impl BondPatch {
 }
 
 /// Relative motion of B against A at the patch since the bond formed, in the patch frame:
-/// displacement `[u_n, u_s1, u_s2]` (m) and rotation `[θ_n, θ_1, θ_2]` (rad).
+/// displacement `[u_n, u_s1, u_s2]` (m) and rotation `[θ_n, θ_1, θ_2]` (rad); and the
+/// contact's pressure across the patch, p_c = N_c/A_b (Pa, compression positive, ≥ 0).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BondMotion {
     pub displacement: Vector3<f64>,
     pub rotation: Vector3<f64>,
+    pub contact_pressure: f64,
 }
 
 /// What the bond transmits: the force `[F_n, F_s1, F_s2]` (N) and moment `[M_n, M_1, M_2]`
@@ -151,8 +159,8 @@ pub struct BondMotion {
 pub struct BondResponse {
     pub force: Vector3<f64>,
     pub moment: Vector3<f64>,
-    /// Peak normal stress, tension positive (Pa), and peak shear stress (Pa), of the
-    /// undamaged bond at this motion.
+    /// Peak net normal stress across the interface, tension positive (the bond's less the
+    /// contact pressure, Pa), and peak shear stress (Pa), of the undamaged bond at this motion.
     pub peak_normal: f64,
     pub peak_shear: f64,
     /// The shear strength τ_c at this motion (Pa).
@@ -185,9 +193,10 @@ impl BondLaw {
             .vertices
             .iter()
             .map(|p| mean_tension + bending_stress(&moment, [i1, i2], p))
-            .fold(f64::NEG_INFINITY, f64::max);
+            .fold(f64::NEG_INFINITY, f64::max)
+            - m.contact_pressure;
         let peak_shear = force.yz().norm() / a + moment.x.abs() * patch.radius / j;
-        let compression = (-mean_tension).max(0.0);
+        let compression = (m.contact_pressure - mean_tension).max(0.0);
         let shear_strength = self.cohesion + compression * self.friction_angle.tan();
         let tension_ratio = load_ratio(peak_normal, self.tensile_strength);
         let shear_ratio = load_ratio(peak_shear, shear_strength);
@@ -298,12 +307,14 @@ mod tests {
             .iter()
             .map(|p| [c * p[0] - s * p[1] + 1.0, s * p[0] + c * p[1] - 2.0])
             .collect();
-        let (p, angle) = BondPatch::of_polygon(&tilted, 1.0).unwrap();
+        let (p, centroid, angle) = BondPatch::of_polygon(&tilted, 1.0).unwrap();
         let upright = rectangle();
         for k in 0..2 {
             assert!((p.second_moments[k] - upright.second_moments[k]).abs() < 1e-15, "{k}");
         }
         assert!((angle - 0.4).abs() < 1e-12, "principal axes at {angle} rad");
+        let (cx, cy) = (c * 0.15 - s * 0.1 + 1.0, s * 0.15 + c * 0.1 - 2.0);
+        assert!((centroid[0] - cx).abs() < 1e-12 && (centroid[1] - cy).abs() < 1e-12);
     }
 
     #[test]
@@ -335,6 +346,17 @@ mod tests {
         let r = l.respond(&p, &opening(1.001 * u0), 0.0);
         assert_eq!(r.broken, Some(FailureMode::Tension));
         assert_eq!(r.force, Vector3::zeros());
+        // Pressed by its contact, it holds until the tension has overcome that pressure too.
+        let pressed = |u: f64| BondMotion {
+            contact_pressure: 10e3,
+            ..opening(u)
+        };
+        let u1 = (l.tensile_strength + 10e3) / l.normal_stiffness;
+        assert!(l.respond(&p, &pressed(0.999 * u1), 0.0).broken.is_none());
+        assert_eq!(
+            l.respond(&p, &pressed(1.001 * u1), 0.0).broken,
+            Some(FailureMode::Tension)
+        );
     }
 
     #[test]
@@ -358,6 +380,17 @@ mod tests {
         assert!((r.shear_strength - tau_c).abs() < 1e-6 && r.broken.is_none());
         let r = l.respond(&p, &slide(1.001 * tau_c / l.shear_stiffness, un), 0.0);
         assert_eq!(r.broken, Some(FailureMode::Shear));
+        // The same compression from the contact across the patch instead of the bond.
+        let pressed = |us: f64| BondMotion {
+            contact_pressure: 30e3,
+            ..slide(us, 0.0)
+        };
+        let r = l.respond(&p, &pressed(0.999 * tau_c / l.shear_stiffness), 0.0);
+        assert!((r.shear_strength - tau_c).abs() < 1e-6 && r.broken.is_none());
+        assert_eq!(
+            l.respond(&p, &pressed(1.001 * tau_c / l.shear_stiffness), 0.0).broken,
+            Some(FailureMode::Shear)
+        );
     }
 
     #[test]
@@ -388,6 +421,7 @@ mod tests {
         let m = BondMotion {
             displacement: Vector3::new(3e-6, -2e-6, 1e-6),
             rotation: Vector3::new(1e-5, -2e-5, 3e-5),
+            contact_pressure: 0.0,
         };
         let r = l.respond(&p, &m, 0.0);
         let h = 1e-9;

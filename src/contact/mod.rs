@@ -28,6 +28,7 @@
 //! property test `tests/contact_reference.rs` holds it to.
 
 pub mod bond;
+pub mod bond_set;
 pub mod boundary;
 pub mod law;
 pub mod pair;

@@ -10,6 +10,11 @@
 //! potential depth h_b only the boundary's role acts, k = 4 s A / h_b; the stiffer of the
 //! two contacts is used, and the smallest step over all block shapes is taken.
 //!
+//! Freeze bonds (method §2.7) act in parallel with the contact: a bond of stiffness k_b per
+//! unit area over at most `area_ratio` of a face adds k_b × area_ratio × A to k (k_b the
+//! stiffer of its normal and shear stiffness); `bond_stiffness` is that k_b × area_ratio
+//! (0 without bonds).
+//!
 //! The chain bound covers a block squeezed between two neighbours (ω² = 2k/m) and a block
 //! on a wall; denser packings and edge contacts are what the stability tests probe.
 
@@ -39,13 +44,14 @@ pub fn critical_time_step(
     penalty: f64,
     damping: f64,
     boundary_potential_depth: f64,
+    bond_stiffness: f64,
 ) -> Option<CriticalStep> {
     let mut best: Option<CriticalStep> = None;
     for (i, sh) in shapes.iter().enumerate() {
         let a = sh.max_face_area();
         let h = sh.min_boundary_height();
         let inv_h = (2.0 / h).max(1.0 / boundary_potential_depth);
-        let k = 4.0 * penalty * a * inv_h;
+        let k = 4.0 * penalty * a * inv_h + bond_stiffness * a;
         let c = 2.0 * damping * a;
         let omega = (4.0 * k / sh.mass).sqrt();
         let zeta = 4.0 * c / (2.0 * sh.mass * omega);
@@ -70,10 +76,14 @@ mod tests {
     fn reference_block_at_the_reference_penalty_allows_the_reference_steps() {
         // 1.1 × 0.2 × 1.1 m ice block, s = 1e7, c = 6e4: the reference ran 1e-4 … 2e-4 s.
         let b = BlockShape::cuboid([1.1, 0.2, 1.1], 920.0).unwrap();
-        let est = critical_time_step(&[b], 1e7, 6e4, 0.1).unwrap();
+        let est = critical_time_step(std::slice::from_ref(&b), 1e7, 6e4, 0.1, 0.0).unwrap();
         assert!(est.dt > 2e-4 && est.dt < 1e-3, "estimate {est:?}");
         // ω² = 4 · 8 s / (ρ h t) does not depend on the face area: check the closed form.
         let omega = (32.0f64 * 1e7 / (920.0 * 0.2 * 0.2)).sqrt();
         assert!((est.omega - omega).abs() < 1e-9 * omega);
+        // A bond as stiff per unit area as the contact's k/A halves ω² … doubles it.
+        let k_per_area = 4.0 * 1e7 * 2.0 / 0.2;
+        let bonded = critical_time_step(&[b], 1e7, 6e4, 0.1, k_per_area).unwrap();
+        assert!((bonded.omega / est.omega - 2f64.sqrt()).abs() < 1e-12);
     }
 }

@@ -26,6 +26,7 @@
 //! run's own code (`punch::PunchEngine`).
 
 use crate::adapter::{from_parry, from_parry_rotation, to_parry, to_parry_rotation};
+use crate::contact::bond_set::BondCounts;
 use crate::experiment::punch::PunchEngine;
 use crate::scene::boundary::Plane;
 use crate::scene::{Boundary, BoundaryKind};
@@ -415,6 +416,10 @@ impl PunchEngine for RapierScene {
 
     fn resumable(&self) -> bool {
         false
+    }
+
+    fn freeze_bonds(&mut self, _rule: &crate::contact::bond_set::Freezing) -> Result<BondCounts, String> {
+        Err("the rapier model has no freeze bonds: cross-check a scenario without [bonds]".into())
     }
 }
 

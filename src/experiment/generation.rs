@@ -123,6 +123,7 @@ pub fn generate(
                 punch_numerics: Some(punch_numerics),
                 steps_before: steps_before + w.step_count - step0,
                 wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
+                bonds_csv_bytes: None,
             };
             checkpoint_or_stop(w, dir, &mut csv, &csv_path, progress, ctl, &mut last_ckpt, &pb)?;
             let v = generation_row(&mut csv, w, sheet, indenter)?;

@@ -173,6 +173,9 @@ pub struct PhaseProgress {
     pub steps_before: u64,
     #[serde(default)]
     pub wall_before_s: f64,
+    /// Punch of a bonded rubble only: the length of its `bonds.csv` at the checkpoint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bonds_csv_bytes: Option<u64>,
 }
 
 pub(super) fn open_csv(path: &Path, header: &str, keep_bytes: Option<u64>) -> Result<std::fs::File, PhaseError> {

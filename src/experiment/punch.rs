@@ -7,6 +7,7 @@ use super::phase::{bar, checkpoint_or_stop, io, open_csv, Control, PhaseError, P
 use super::record::PunchOutcome;
 use super::run_folder::RunFolder;
 use crate::checkpoint;
+use crate::contact::bond_set::{BondCounts, Freezing};
 use crate::output::{centroids, vtk_series_text, write_vtk_boundaries, write_vtk_mesh};
 use crate::scene::BoundaryKind;
 use crate::settings::PunchSettings;
@@ -70,6 +71,8 @@ pub trait PunchEngine {
     /// Holds the blocks with `mask[j]` fixed for the rest of the run (see
     /// `World::fix_blocks`).
     fn fix_blocks(&mut self, mask: Vec<bool>) -> Result<(), String>;
+    /// Freezes the contacts into bonds (see `World::freeze_bonds`).
+    fn freeze_bonds(&mut self, rule: &Freezing) -> Result<BondCounts, String>;
 }
 
 impl PunchEngine for World {
@@ -97,7 +100,27 @@ impl PunchEngine for World {
     fn fix_blocks(&mut self, mask: Vec<bool>) -> Result<(), String> {
         World::fix_blocks(self, mask)
     }
+    fn freeze_bonds(&mut self, rule: &Freezing) -> Result<BondCounts, String> {
+        World::freeze_bonds(self, rule).map_err(|e| format!("freezing the bonds at the punch's start: {e}"))
+    }
 }
+
+/// The net buoyancy (N, upward) of the plug: the blocks that have moved down by more than
+/// half of δ since the punch started (`reference` their centroids then), the load that
+/// rubble pushed down as one body carries whatever holds it.
+pub fn plug_buoyancy(w: &World, reference: &[[f64; 3]], delta: f64) -> f64 {
+    (0..w.bodies.len())
+        .filter(|&j| {
+            reference
+                .get(j)
+                .is_some_and(|r| r[1] - w.bodies.position[j].y > 0.5 * delta)
+        })
+        .map(|j| w.buoyancy(j).y)
+        .fold(0.0, |sum, b| sum + b)
+}
+
+/// The bonds' record header (`bonds.csv`).
+const BONDS_HEADER: &str = "delta_m,time_s,intact,damaged,broken_tension,broken_shear,plug_buoyancy_n";
 
 /// Pushes the indenter from its current position by `delta_max` with the scenario's speed
 /// and acceleration, starting now. Writes `force.csv` (one row per `record_interval` of δ:
@@ -141,6 +164,20 @@ pub fn punch<E: PunchEngine>(
             motion.start_time = start_time;
             motion.max_displacement = p.delta_max;
         }
+        if let Some(rule) = &p.bonds {
+            let counts = e.freeze_bonds(rule).map_err(PhaseError::Io)?;
+            if !ctl.progress {
+                eprintln!(
+                    "keelsim: {} bonds frozen at the punch's start ({} to the sheet)",
+                    counts.intact,
+                    e.scene().bonds.as_ref().map_or(0, |s| s
+                        .bonds
+                        .iter()
+                        .filter(|b| matches!(b.b, crate::contact::bond_set::BondEnd::Boundary(_)))
+                        .count())
+                );
+            }
+        }
         if let Some(r) = p.active_radius {
             let mask = far_field_mask(e.scene(), r);
             e.fix_blocks(mask).map_err(PhaseError::Io)?;
@@ -156,6 +193,15 @@ pub fn punch<E: PunchEngine>(
         "delta_m,time_s,indenter_force_n,sheet_force_n,wall_force_n,samples",
         resume.map(|r| r.csv_bytes),
     )?;
+    let bonds_path = RunFolder::new(dir).bonds_csv();
+    let mut bonds_csv = match e.scene().bonds {
+        Some(_) => Some(open_csv(
+            &bonds_path,
+            BONDS_HEADER,
+            resume.and_then(|r| r.bonds_csv_bytes),
+        )?),
+        None => None,
+    };
     let mut acc = resume.and_then(|r| r.punch.clone()).unwrap_or_default();
     let n_records = (p.delta_max / p.record_interval).round() as usize;
     let pb = bar(ctl, (p.delta_max * 1000.0).round() as u64, "mm", "punch", dir);
@@ -206,6 +252,21 @@ pub fn punch<E: PunchEngine>(
                 acc.samples
             )
             .map_err(io)?;
+            if let (Some(f), Some(set)) = (&mut bonds_csv, &w.bonds) {
+                let c = set.counts();
+                writeln!(
+                    f,
+                    "{},{},{},{},{},{},{}",
+                    threshold,
+                    w.time,
+                    c.intact,
+                    c.damaged,
+                    c.broken_tension,
+                    c.broken_shear,
+                    plug_buoyancy(w, &acc.reference_centroids, delta)
+                )
+                .map_err(io)?;
+            }
             acc.sum_indenter = 0.0;
             acc.sum_sheet = 0.0;
             acc.sum_walls = 0.0;
@@ -243,6 +304,11 @@ pub fn punch<E: PunchEngine>(
             punch_numerics: None,
             steps_before: steps_before + w.step_count - step0,
             wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
+            // The file is written unbuffered: its length is what it holds.
+            bonds_csv_bytes: bonds_csv
+                .as_ref()
+                .and_then(|_| std::fs::metadata(&bonds_path).ok())
+                .map(|m| m.len()),
         };
         if e.resumable() {
             checkpoint_or_stop(w, dir, &mut csv, &csv_path, progress, ctl, &mut last_ckpt, &pb)?;

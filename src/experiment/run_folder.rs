@@ -63,6 +63,11 @@ impl RunFolder {
         self.dir.join("force.csv")
     }
 
+    /// The bonds' record of a bonded punch (one row per force record).
+    pub fn bonds_csv(&self) -> PathBuf {
+        self.dir.join("bonds.csv")
+    }
+
     /// Every scalar result of the analysed run.
     pub fn summary(&self) -> PathBuf {
         self.dir.join("summary.json")

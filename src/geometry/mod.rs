@@ -6,6 +6,7 @@
 
 pub mod block;
 pub mod clip;
+pub mod overlap;
 pub mod tetra;
 
 pub use block::{BlockShape, BoundaryTriangle, ShapeSource};

@@ -38,6 +38,39 @@ pub struct Scenario {
     /// Numerics of the rapier cross-check model (`keelsim punch --engine rapier`); ignored by the native engine.
     #[serde(default)]
     pub rapier: Option<RapierSection>,
+    /// Freeze bonds between blocks in contact (method §2.7).
+    #[serde(default)]
+    pub bonds: Option<BondsSection>,
+}
+
+/// `[bonds]`: the contacts freeze into bonds at `freeze_at`. Defaults and ranges in
+/// docs/scenario.md.
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct BondsSection {
+    /// "punch_start" (the default: the rubble as the punch finds it) or "start" (the scene
+    /// at t = 0, for scenes of explicit blocks run with `keelsim run`).
+    pub freeze_at: Option<String>,
+    /// σ_t (Pa). Default: `cohesion_pa`.
+    pub tensile_strength_pa: Option<f64>,
+    /// c of τ_c = c + σ_n tan φ_b (Pa). Default 4000.
+    pub cohesion_pa: Option<f64>,
+    /// φ_b (degrees, [0, 90)). Default 25.
+    pub friction_angle_deg: Option<f64>,
+    /// k_n (N/m³). Default 1e9.
+    pub normal_stiffness_n_m3: Option<f64>,
+    /// k_s (N/m³). Default 0.4 k_n.
+    pub shear_stiffness_n_m3: Option<f64>,
+    /// A_b over the contact patch's area, (0, 1]. Default 0.33.
+    pub area_ratio: Option<f64>,
+    /// Share of contacts that bond, [0, 1]. Default 1.
+    pub fraction: Option<f64>,
+    /// Seed of which contacts bond. Default 1.
+    pub seed: Option<u64>,
+    /// G_f of linear softening (J/m²); absent: brittle.
+    pub softening_energy_j_m2: Option<f64>,
+    /// Bond the blocks touching the sheet's underside to it. Default false.
+    pub to_sheet: Option<bool>,
 }
 
 /// `[rubble]`: how the keel is generated.

@@ -17,6 +17,18 @@ use std::path::Path;
 
 mod file;
 
+use crate::contact::bond::BondLaw;
+use crate::contact::bond_set::{Freezing, SHEAR_TO_NORMAL_STIFFNESS};
+
+/// When `[bonds]` freezes the contacts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FreezeAt {
+    /// The scene at t = 0 (a scene of explicit blocks).
+    Start,
+    /// The rubble as the punch starts, after any re-settle.
+    PunchStart,
+}
+
 /// The scenario built into the binary (`keelsim run` with no file).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
 /// The name the built-in scenario is reported under.
@@ -735,7 +747,12 @@ impl Scenario {
                 return Err(c.err(&format!("punch.cone_angles_deg[{i}]"), a, "must be in [0, 90)"));
             }
         }
+        let bonds = self
+            .bonds(file)?
+            .filter(|(_, at)| *at == FreezeAt::PunchStart)
+            .map(|(rule, _)| rule);
         Ok(Some(PunchSettings {
+            bonds,
             friction,
             delta_max,
             record_interval: c.positive("punch.record_interval_m", p.record_interval_m.unwrap_or(0.001))?,
@@ -770,6 +787,80 @@ impl Scenario {
                 }
             },
         }))
+    }
+
+    /// The freeze bonds of `[bonds]` and when they form, if the scenario has `[bonds]`.
+    pub fn bonds(&self, file: &str) -> Result<Option<(Freezing, FreezeAt)>, ScenarioError> {
+        let c = Ctx { file };
+        let Some(b) = &self.bonds else { return Ok(None) };
+        let freeze_at = match b.freeze_at.as_deref() {
+            None | Some("punch_start") => FreezeAt::PunchStart,
+            Some("start") => FreezeAt::Start,
+            Some(other) => {
+                return Err(c.err(
+                    "bonds.freeze_at",
+                    format!("\"{other}\""),
+                    "\"punch_start\" (the rubble as the punch starts) or \"start\" (the scene at t = 0)",
+                ))
+            }
+        };
+        if freeze_at == FreezeAt::PunchStart && self.punch.is_none() {
+            return Err(c.err(
+                "bonds.freeze_at",
+                "\"punch_start\"",
+                "needs a [punch] to start; for a scene run with `keelsim run`, set freeze_at = \"start\"",
+            ));
+        }
+        let d = Freezing::default();
+        let cohesion = c.non_negative("bonds.cohesion_pa", b.cohesion_pa.unwrap_or(d.law.cohesion))?;
+        let normal = c.positive(
+            "bonds.normal_stiffness_n_m3",
+            b.normal_stiffness_n_m3.unwrap_or(d.law.normal_stiffness),
+        )?;
+        let angle = b.friction_angle_deg.unwrap_or(d.law.friction_angle.to_degrees());
+        if !(angle.is_finite() && (0.0..90.0).contains(&angle)) {
+            return Err(c.err("bonds.friction_angle_deg", angle, "must be in [0, 90) degrees"));
+        }
+        let area_ratio = b.area_ratio.unwrap_or(d.area_ratio);
+        if !(area_ratio.is_finite() && area_ratio > 0.0 && area_ratio <= 1.0) {
+            return Err(c.err(
+                "bonds.area_ratio",
+                area_ratio,
+                "must be in (0, 1]: a share of the contact's area",
+            ));
+        }
+        let fraction = b.fraction.unwrap_or(d.fraction);
+        if !(fraction.is_finite() && (0.0..=1.0).contains(&fraction)) {
+            return Err(c.err(
+                "bonds.fraction",
+                fraction,
+                "must be in [0, 1]: the share of contacts that bond",
+            ));
+        }
+        let law = BondLaw {
+            normal_stiffness: normal,
+            shear_stiffness: c.positive(
+                "bonds.shear_stiffness_n_m3",
+                b.shear_stiffness_n_m3.unwrap_or(SHEAR_TO_NORMAL_STIFFNESS * normal),
+            )?,
+            tensile_strength: c.non_negative("bonds.tensile_strength_pa", b.tensile_strength_pa.unwrap_or(cohesion))?,
+            cohesion,
+            friction_angle: angle.to_radians(),
+            softening_energy: match b.softening_energy_j_m2 {
+                None => None,
+                Some(g) => Some(c.positive("bonds.softening_energy_j_m2", g)?),
+            },
+        };
+        Ok(Some((
+            Freezing {
+                law,
+                area_ratio,
+                fraction,
+                seed: b.seed.unwrap_or(d.seed),
+                to_sheet: b.to_sheet.unwrap_or(d.to_sheet),
+            },
+            freeze_at,
+        )))
     }
 
     /// The pool, sheet and indenter that a keel is measured against (`analysis::keel`); an
@@ -836,6 +927,7 @@ impl Scenario {
         // Every section present is checked, whatever this run uses of it.
         self.punch_settings(file)?;
         self.rapier_settings(file)?;
+        let bonds = self.bonds(file)?;
         let boundaries = self.boundaries(file, &numerics)?;
         let mut setup_note = None;
         let (shapes, inits) = match self.generation(file, &physics)? {
@@ -881,6 +973,9 @@ impl Scenario {
         let mut world =
             World::new(shapes, &inits, boundaries, physics, numerics).map_err(|e| LoadError::Setup(file.into(), e))?;
         world.warnings.extend(setup_note);
+        if let Some((rule, FreezeAt::Start)) = &bonds {
+            world.freeze_bonds(rule).map_err(|e| LoadError::Setup(file.into(), e))?;
+        }
         if inits.len() >= COST_NOTE_FROM_BLOCKS {
             world
                 .warnings

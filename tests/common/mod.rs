@@ -53,5 +53,8 @@ pub fn buoyancy_of(v: f64) -> f64 {
     (p.water_density - p.ice_density) * v * p.gravity
 }
 
+/// 24 blocks of 0.6 ± 0.2 m in a 4 m pool under a 1 m indenter; punched 40 mm.
+pub const TINY: &str = include_str!("../data/tiny.toml");
+
 /// 16 blocks in a 3 m pool under a 0.8 m indenter; punched 30 mm.
 pub const TINY_SWEEP: &str = include_str!("../data/tiny_sweep.toml");
