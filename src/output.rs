@@ -145,6 +145,71 @@ impl Recorder {
     }
 }
 
+/// The freeze bonds as VTK legacy points (cell type 1, vertex), one per bond at its anchor
+/// in block A: point data `state` (0 intact, 1 broken in tension, 2 broken in shear),
+/// `damage` (of an intact bond), `area_m2` (its A_b) and `delta_broken_m` (the indenter's δ
+/// when it broke, −1 while intact; `delta_at` turns a time into δ). Shown as points over the
+/// blocks, the broken ones trace the failure surface as it forms.
+pub fn write_vtk_bonds(path: &Path, w: &World, delta_at: impl Fn(f64) -> f64) -> io::Result<()> {
+    use crate::contact::bond::FailureMode;
+    use crate::contact::bond_set::BondState;
+    let Some(set) = &w.bonds else { return Ok(()) };
+    let f = File::create(path).map_err(|e| io_err(path, e))?;
+    let mut o = BufWriter::new(f);
+    let n = set.bonds.len();
+    writeln!(
+        o,
+        "# vtk DataFile Version 3.0\nkeelsim bonds t = {} s\nASCII\nDATASET UNSTRUCTURED_GRID",
+        w.time
+    )?;
+    writeln!(o, "POINTS {n} double")?;
+    for b in &set.bonds {
+        let a = b.a as usize;
+        let p = w.bodies.position[a] + w.bodies.orientation[a] * nalgebra::Vector3::from(b.anchor_a);
+        writeln!(o, "{} {} {}", p.x, p.y, p.z)?;
+    }
+    writeln!(o, "CELLS {n} {}", 2 * n)?;
+    for i in 0..n {
+        writeln!(o, "1 {i}")?;
+    }
+    writeln!(o, "CELL_TYPES {n}")?;
+    for _ in 0..n {
+        writeln!(o, "1")?;
+    }
+    writeln!(o, "POINT_DATA {n}")?;
+    let column = |o: &mut BufWriter<File>,
+                  name: &str,
+                  value: &dyn Fn(&crate::contact::bond_set::Bond) -> f64|
+     -> io::Result<()> {
+        writeln!(o, "SCALARS {name} double 1\nLOOKUP_TABLE default")?;
+        for b in &set.bonds {
+            writeln!(o, "{}", value(b))?;
+        }
+        Ok(())
+    };
+    column(&mut o, "state", &|b| match b.state {
+        BondState::Intact { .. } => 0.0,
+        BondState::Broken {
+            mode: FailureMode::Tension,
+            ..
+        } => 1.0,
+        BondState::Broken {
+            mode: FailureMode::Shear,
+            ..
+        } => 2.0,
+    })?;
+    column(&mut o, "damage", &|b| match b.state {
+        BondState::Intact { damage } => damage,
+        BondState::Broken { .. } => 1.0,
+    })?;
+    column(&mut o, "area_m2", &|b| b.patch.area)?;
+    column(&mut o, "delta_broken_m", &|b| match b.state {
+        BondState::Intact { .. } => -1.0,
+        BondState::Broken { time, .. } => delta_at(time),
+    })?;
+    o.flush()
+}
+
 /// One VTK legacy file with every element of every block (cell type 10, tetrahedron). Cell
 /// data, per block on each of its elements: `block` (its index), `y0_m` (the height of its
 /// centroid in the reference state: blocks coloured by it show how the rubble moved, as the

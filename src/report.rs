@@ -116,16 +116,24 @@ pub struct BondedSummary {
     pub peak: Option<analysis::PeakResidual>,
 }
 
-/// The bonds' record of a bonded punch: the first row's and the last row's counts (bonds
-/// formed, broken by tension, by shear) and the last plug buoyancy. None without `bonds.csv`.
-pub fn read_bonds(dir: &Path) -> Result<Option<(usize, usize, usize, f64)>, String> {
+/// One row of a bonded punch's `bonds.csv`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondRow {
+    pub delta_m: f64,
+    pub intact: f64,
+    pub broken_tension: f64,
+    pub broken_shear: f64,
+    pub plug_buoyancy_n: f64,
+}
+
+/// The bonds' record of the run folder `dir` (empty without `bonds.csv`: an unbonded punch).
+pub fn read_bond_record(dir: &Path) -> Result<Vec<BondRow>, String> {
     let path = RunFolder::new(dir).bonds_csv();
     if !path.exists() {
-        return Ok(None);
+        return Ok(Vec::new());
     }
     let mut rdr = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut last = None;
-    let mut formed = None;
+    let mut rows = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| format!("{}: {e}", path.display()))?;
         let n = |k: usize| {
@@ -133,14 +141,32 @@ pub fn read_bonds(dir: &Path) -> Result<Option<(usize, usize, usize, f64)>, Stri
                 .parse::<f64>()
                 .map_err(|e| format!("{}: column {k}: {e}", path.display()))
         };
-        let (intact, t, s, plug) = (n(2)?, n(4)?, n(5)?, n(6)?);
-        formed.get_or_insert((intact + t + s) as usize);
-        last = Some((t as usize, s as usize, plug));
+        rows.push(BondRow {
+            delta_m: n(0)?,
+            intact: n(2)?,
+            broken_tension: n(4)?,
+            broken_shear: n(5)?,
+            plug_buoyancy_n: n(6)?,
+        });
     }
-    Ok(match (formed, last) {
-        (Some(f), Some((t, s, plug))) => Some((f, t, s, plug)),
-        _ => None,
-    })
+    Ok(rows)
+}
+
+/// What a bonded punch's record says at its end (None for an unbonded punch): the bonds
+/// formed (the first row's intact and broken), broken by tension and by shear, and the
+/// plug's buoyancy, in the last row.
+fn bonded_summary(dir: &Path, peak: Option<analysis::PeakResidual>) -> Result<Option<BondedSummary>, String> {
+    let rows = read_bond_record(dir)?;
+    let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
+        return Ok(None);
+    };
+    Ok(Some(BondedSummary {
+        bonds_formed: (first.intact + first.broken_tension + first.broken_shear) as usize,
+        broken_tension: last.broken_tension as usize,
+        broken_shear: last.broken_shear as usize,
+        plug_buoyancy_end_n: last.plug_buoyancy_n,
+        peak,
+    }))
 }
 
 fn default_slip_epsilon() -> f64 {
@@ -673,13 +699,10 @@ pub fn analyse(dir: &Path) -> Result<Summary, String> {
         tau_delta0_pa: tau,
         cone_buoyancy_n: cones,
         at_delta,
-        bonded: read_bonds(dir)?.map(|(formed, t, s, plug)| BondedSummary {
-            bonds_formed: formed,
-            broken_tension: t,
-            broken_shear: s,
-            plug_buoyancy_end_n: plug,
-            peak: analysis::peak_residual(&deltas, &forces, rule.window, d, keel.h_delta0_m),
-        }),
+        bonded: bonded_summary(
+            dir,
+            analysis::peak_residual(&deltas, &forces, rule.window, d, keel.h_delta0_m),
+        )?,
     };
     // Written whole: a sweep in another process reads every summary.json it finds.
     let text = serde_json::to_string_pretty(&summary).map_err(err)?;

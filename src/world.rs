@@ -382,7 +382,7 @@ impl World {
     /// Freezes the contacts of the current state into bonds (method §2.7): each block pair
     /// whose blocks overlap is drawn with probability `rule.fraction` (in the neighbour
     /// list's pair order, from `rule.seed`) and bonded over `rule.area_ratio` of the patch of
-    /// its common volume; with `rule.to_sheet`, so is each block pressing into the sheet's
+    /// its common volume (grown by `rule.gap`); with `rule.to_sheet`, so is each block pressing into the sheet's
     /// underside away from its hole. Leaves the forces of the state alone. Replaces any bonds
     /// there were. Refuses (and forms none) when the bond stiffness puts Δt above the
     /// critical estimate, unless `numerics.allow_dt_above_estimate` is set.
@@ -396,9 +396,12 @@ impl World {
                 continue;
             }
             let (a, b) = (self.placed(i), self.placed(j));
-            let points = overlap_vertices(&a, &b);
+            let mut points = overlap_vertices(&a, &b, 0.0);
             if points.is_empty() || rng.random::<f64>() >= rule.fraction {
                 continue;
+            }
+            if rule.gap > 0.0 {
+                points = overlap_vertices(&a, &b, rule.gap);
             }
             let normals: Vec<_> = a.planes.iter().chain(&b.planes).map(|(n, _)| *n).collect();
             let towards = self.bodies.position[j] - self.bodies.position[i];
@@ -426,9 +429,13 @@ impl World {
                         continue;
                     }
                     let corners = sheet_underside(&self.aabbs[j], bottom_y);
-                    let points = overlap_vertices(&self.placed(j), &sheet_ice(&corners));
+                    let (block, ice) = (self.placed(j), sheet_ice(&corners));
+                    let mut points = overlap_vertices(&block, &ice, 0.0);
                     if points.is_empty() || rng.random::<f64>() >= rule.fraction {
                         continue;
+                    }
+                    if rule.gap > 0.0 {
+                        points = overlap_vertices(&block, &ice, rule.gap);
                     }
                     if points.iter().all(|p| p.x.hypot(p.z) > hole_radius) {
                         let poses = (&self.pose(j), &Pose::WORLD);

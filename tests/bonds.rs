@@ -61,6 +61,7 @@ fn pair(bonded: Option<BondLaw>) -> World {
             .freeze_bonds(&Freezing {
                 law,
                 area_ratio: AREA_RATIO,
+                gap: 0.0,
                 fraction: 1.0,
                 seed: 1,
                 to_sheet: false,
@@ -138,6 +139,7 @@ fn freezing_bonds_the_contact_over_its_share_of_the_common_patch() {
         .freeze_bonds(&Freezing {
             law: law(None),
             area_ratio: AREA_RATIO,
+            gap: 0.0,
             fraction: 0.0,
             seed: 1,
             to_sheet: false,
@@ -560,6 +562,7 @@ fn bonded_dense(parallelism: keelsim::world::Parallelism) -> World {
                 softening_energy: Some(100.0),
             },
             area_ratio: 0.5,
+            gap: 0.005,
             fraction: 0.8,
             seed: 3,
             to_sheet: true,
@@ -691,6 +694,9 @@ fn a_bonded_punch_records_its_bonds_and_zero_strength_bonds_change_no_force() {
     );
     assert!(bonded.peak.is_some_and(|p| p.f_peak_n > 0.0), "{bonded:?}");
     assert!(force(&plain) != force(&strong), "bonds that hold change the record");
+    let vtk = std::fs::read_to_string(strong.join("punch_000mm_bonds.vtk")).unwrap();
+    assert!(vtk.contains(&format!("POINTS {} double", bonded.bonds_formed)) && vtk.contains("delta_broken_m"));
+    assert!(!plain.join("punch_000mm_bonds.vtk").exists());
     // Interrupted at its first step and resumed: the same records.
     let broken = tmp("bonds_broken");
     let ctl = Control {

@@ -824,3 +824,33 @@ fn a_list_read_by_a_reader_that_goes_ends_quietly() {
     assert!(out.status.code().is_none_or(|c| c == 141), "{:?}: {stderr}", out.status);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The cohesion report (`report = "cohesion"`): the tiny rubble unbonded and frozen into
+/// strong bonds; the report sets the bonded case beside the base with its bonds and draws
+/// F(δ) and the bonds broken.
+#[test]
+fn cohesion_sweep_reports_the_bonds_beside_the_unbonded_run() {
+    let (dir, manifest) = sweep_folder(
+        "co",
+        &one_rubble_manifest(
+            "co",
+            "cohesion",
+            "",
+            "[[variants]]\nname = \"strong\"\noverrides = { bonds = { cohesion_pa = 1.0e5, to_sheet = true, gap_m = 0.02 } }\n",
+        ),
+    );
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
+    assert_eq!(done.len(), 2);
+    let md = std::fs::read_to_string(dir.join("co.md")).unwrap();
+    let base = md.lines().find(|l| l.starts_with("| a | 0.3 | base | 0 | – | – |"));
+    assert!(base.is_some(), "no unbonded row: {md}");
+    let strong = md
+        .lines()
+        .find(|l| l.starts_with("| a | 0.3 | strong | 100 | 100 |"))
+        .unwrap_or_else(|| panic!("no bonded row: {md}"));
+    let bonds: usize = strong.split('|').nth(6).unwrap().trim().parse().unwrap();
+    assert!(bonds > 0, "{strong}");
+    assert!(dir.join("co_force_a.svg").exists() && dir.join("co_broken_a.svg").exists());
+    assert!(md.contains("| Heinonen 2004: 1.3–18 kPa | a |"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -154,6 +154,9 @@ pub struct Freezing {
     pub law: BondLaw,
     /// A_b over the contact patch's area (–), in (0, 1].
     pub area_ratio: f64,
+    /// The patch of a touching pair covers their surfaces within this gap of each other (m;
+    /// 0: only where they overlap).
+    pub gap: f64,
     /// The share of contacts that bond (–), in [0, 1]; which ones is drawn from `seed`.
     pub fraction: f64,
     pub seed: u64,
@@ -184,6 +187,7 @@ impl Default for Freezing {
                 softening_energy: None,
             },
             area_ratio: 0.33,
+            gap: 0.0,
             fraction: 1.0,
             seed: 1,
             to_sheet: false,

@@ -8,7 +8,7 @@ use super::record::PunchOutcome;
 use super::run_folder::RunFolder;
 use crate::checkpoint;
 use crate::contact::bond_set::{BondCounts, Freezing};
-use crate::output::{centroids, vtk_series_text, write_vtk_boundaries, write_vtk_mesh};
+use crate::output::{centroids, vtk_series_text, write_vtk_bonds, write_vtk_boundaries, write_vtk_mesh};
 use crate::scene::BoundaryKind;
 use crate::settings::PunchSettings;
 use crate::world::{Instability, World};
@@ -28,6 +28,12 @@ pub fn far_field_mask(w: &World, radius: f64) -> Vec<bool> {
         .iter()
         .map(|c| (c.x * c.x + c.z * c.z).sqrt() > radius)
         .collect()
+}
+
+/// The bonds' snapshot beside the blocks' snapshot `name` (`punch_100mm.vtk` →
+/// `punch_100mm_bonds.vtk`), written when the rubble is bonded.
+fn bonds_of(name: &str) -> String {
+    format!("{}_bonds.vtk", name.trim_end_matches(".vtk"))
 }
 
 /// The boundaries' snapshot beside the blocks' snapshot `name` (`punch_100mm.vtk` →
@@ -183,10 +189,11 @@ pub fn punch<E: PunchEngine>(
             e.fix_blocks(mask).map_err(PhaseError::Io)?;
         }
     }
-    let delta_of = |w: &World| match &w.boundaries[k].kind {
-        BoundaryKind::Indenter { motion, .. } => motion.displacement_and_speed(w.time).0,
+    let delta_at = |w: &World, t: f64| match &w.boundaries[k].kind {
+        BoundaryKind::Indenter { motion, .. } => motion.displacement_and_speed(t).0,
         _ => unreachable!(),
     };
+    let delta_of = |w: &World| delta_at(w, w.time);
     let csv_path = RunFolder::new(dir).force_csv();
     let mut csv = open_csv(
         &csv_path,
@@ -218,6 +225,7 @@ pub fn punch<E: PunchEngine>(
         )
         .map_err(io)?;
         write_vtk_boundaries(&dir.join(boundaries_of("punch_000mm.vtk")), w).map_err(io)?;
+        write_vtk_bonds(&dir.join(bonds_of("punch_000mm.vtk")), w, |t| delta_at(w, t)).map_err(io)?;
         acc.snapshots.push(("punch_000mm.vtk".into(), w.time));
         acc.next_snapshot = 1;
     }
@@ -283,6 +291,7 @@ pub fn punch<E: PunchEngine>(
             let reference = Some(&acc.reference_centroids[..]).filter(|r| !r.is_empty());
             write_vtk_mesh(&dir.join(&name), w, reference, Some(delta)).map_err(io)?;
             write_vtk_boundaries(&dir.join(boundaries_of(&name)), w).map_err(io)?;
+            write_vtk_bonds(&dir.join(bonds_of(&name)), w, |t| delta_at(w, t)).map_err(io)?;
             acc.snapshots.push((name, w.time));
             acc.next_snapshot += 1;
         }
@@ -325,10 +334,15 @@ pub fn punch<E: PunchEngine>(
     csv.flush().map_err(io)?;
     let w = e.scene();
     let boundaries: Vec<(String, f64)> = acc.snapshots.iter().map(|(n, t)| (boundaries_of(n), *t)).collect();
-    for (path, files) in [
+    let bonds: Vec<(String, f64)> = acc.snapshots.iter().map(|(n, t)| (bonds_of(n), *t)).collect();
+    let mut series = vec![
         (RunFolder::new(dir).vtk_series(), &acc.snapshots),
         (dir.join("punch_boundaries.vtk.series"), &boundaries),
-    ] {
+    ];
+    if w.bonds.is_some() {
+        series.push((dir.join("punch_bonds.vtk.series"), &bonds));
+    }
+    for (path, files) in series {
         std::fs::write(&path, vtk_series_text(files)).map_err(|e| io(format!("{}: {e}", path.display())))?;
     }
     checkpoint::remove(&RunFolder::new(dir).checkpoint());

@@ -18,16 +18,18 @@ pub struct PlacedBlock<'a> {
     pub planes: Vec<(Vector3<f64>, f64)>,
 }
 
-/// The vertices of the common volume of two convex blocks: each block's boundary triangles
-/// cut to the part inside the other. Empty when they do not overlap.
-pub fn overlap_vertices(a: &PlacedBlock, b: &PlacedBlock) -> Vec<Point3<f64>> {
+/// The vertices of the common volume of two convex blocks, each grown by `gap` (m) across
+/// its faces: each block's boundary triangles cut to the part within `gap` of the other
+/// (inside its face planes moved out by `gap`). With no gap, the volume where they overlap;
+/// empty when they are farther apart than `gap`.
+pub fn overlap_vertices(a: &PlacedBlock, b: &PlacedBlock, gap: f64) -> Vec<Point3<f64>> {
     let mut out = Vec::new();
     for (from, into) in [(a, b), (b, a)] {
         for t in &from.triangles {
             let [p, q, r] = t.map(|i| from.vertices[i as usize].coords.into());
             let mut poly = Cut::triangle(p, q, r);
             for (n, o) in &into.planes {
-                poly = poly.clip(|x| o - (n.x * x[0] + n.y * x[1] + n.z * x[2]));
+                poly = poly.clip(|x| o + gap - (n.x * x[0] + n.y * x[1] + n.z * x[2]));
                 if poly.is_empty() {
                     break;
                 }
@@ -196,7 +198,7 @@ mod tests {
         let (va, pa) = cube_block(Vector3::zeros(), 0.5);
         let (vb, pb) = cube_block(Vector3::new(0.3, 0.99, 0.0), 0.5);
         let (a, b) = (placed(&va, pa), placed(&vb, pb));
-        let pts = overlap_vertices(&a, &b);
+        let pts = overlap_vertices(&a, &b, 0.0);
         let normals: Vec<_> = a.planes.iter().chain(&b.planes).map(|(n, _)| *n).collect();
         let patch = planar_outline(&pts, &normals, &Vector3::y()).unwrap();
         assert!((patch.normal() - Vector3::y()).norm() < 1e-12);
@@ -210,11 +212,20 @@ mod tests {
     }
 
     #[test]
-    fn blocks_apart_have_no_common_volume() {
+    fn blocks_apart_have_no_common_volume_but_within_a_gap_they_share_a_patch() {
         let (va, pa) = cube_block(Vector3::zeros(), 0.5);
         let (vb, pb) = cube_block(Vector3::new(0.0, 1.01, 0.0), 0.5);
         let (a, b) = (placed(&va, pa), placed(&vb, pb));
-        assert!(overlap_vertices(&a, &b).is_empty());
+        assert!(overlap_vertices(&a, &b, 0.0).is_empty());
+        // Within a gap of 20 mm they share their whole 1 × 1 m faces, 10 mm apart.
+        let pts = overlap_vertices(&a, &b, 0.02);
+        let normals: Vec<_> = a.planes.iter().chain(&b.planes).map(|(n, _)| *n).collect();
+        let patch = planar_outline(&pts, &normals, &Vector3::y()).unwrap();
+        let area = crate::contact::bond::BondPatch::of_polygon(&patch.outline, 1.0)
+            .unwrap()
+            .0
+            .area;
+        assert!((area - 1.0).abs() < 1e-12, "area {area}");
     }
 
     #[test]

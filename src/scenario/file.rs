@@ -63,6 +63,8 @@ pub struct BondsSection {
     pub shear_stiffness_n_m3: Option<f64>,
     /// A_b over the contact patch's area, (0, 1]. Default 0.33.
     pub area_ratio: Option<f64>,
+    /// The patch covers the touching blocks' surfaces within this gap (m). Default 0.
+    pub gap_m: Option<f64>,
     /// Share of contacts that bond, [0, 1]. Default 1.
     pub fraction: Option<f64>,
     /// Seed of which contacts bond. Default 1.

@@ -829,6 +829,7 @@ impl Scenario {
                 "must be in (0, 1]: a share of the contact's area",
             ));
         }
+        let gap = c.non_negative("bonds.gap_m", b.gap_m.unwrap_or(d.gap))?;
         let fraction = b.fraction.unwrap_or(d.fraction);
         if !(fraction.is_finite() && (0.0..=1.0).contains(&fraction)) {
             return Err(c.err(
@@ -855,6 +856,7 @@ impl Scenario {
             Freezing {
                 law,
                 area_ratio,
+                gap,
                 fraction,
                 seed: b.seed.unwrap_or(d.seed),
                 to_sheet: b.to_sheet.unwrap_or(d.to_sheet),

@@ -11,7 +11,8 @@
 //! report = "crosscheck"          # "crosscheck", "table2", "study" (the reference's whole
 //!                                 # study), "tradeoff", "sensitivity" (changes against variant
 //!                                 # "base"), "kernel" (the same cases by two kernels, against
-//!                                 # variant "base"), "rubbles" (generations only, no punch:
+//!                                 # variant "base"), "cohesion" (unbonded against bonded
+//!                                 # variants), "rubbles" (generations only, no punch:
 //!                                 # frictions may be empty), or "none"
 //! reference_variant = "dt_half"   # tradeoff only: the variant errors are measured against
 //! frictions = [0.1, 0.3, 0.6]
@@ -42,6 +43,7 @@
 //! `--only` entries ([`list`]) that a job array runs one per task ([`slurm`]); the folders
 //! are held by [`lock`]s that are safe across the nodes of a shared file system.
 
+pub mod cohesion_report;
 pub mod crosscheck_report;
 pub mod kernel_report;
 pub mod lock;
@@ -89,6 +91,7 @@ pub const REPORTS: &[&str] = &[
     "tradeoff",
     "sensitivity",
     "kernel",
+    "cohesion",
     "rubbles",
     "none",
 ];
@@ -744,6 +747,7 @@ pub fn run_stage(
             "tradeoff" => tradeoff_report::write(&root, &m, finished, &command),
             "sensitivity" => sensitivity_report::write(&root, &m, finished, &command),
             "kernel" => kernel_report::write(&root, &m, finished, &command),
+            "cohesion" => cohesion_report::write(&root, &m, finished, &command),
             _ => Ok(()),
         }?;
         Ok(finished.to_vec())
