@@ -101,7 +101,7 @@ impl Recorder {
         for (k, bd) in w.boundaries.iter().enumerate() {
             let (f, m) = (w.boundary_force[k], w.boundary_torque[k]);
             let delta = match &bd.kind {
-                crate::scene::BoundaryKind::Indenter { motion, .. } => motion.displacement_and_speed(w.time).0,
+                crate::scene::BoundaryKind::Indenter { .. } => bd.indenter_displacement_and_speed(w.time).0,
                 _ => 0.0,
             };
             let vals = [f.x, f.y, f.z, m.x, m.y, m.z, delta];
@@ -378,13 +378,8 @@ pub fn write_vtk_boundaries(path: &Path, w: &World) -> io::Result<()> {
                     add(k, &[at(a[0], a[1]), at(b[0], b[1]), out(b), out(a)], &mut points);
                 }
             }
-            BoundaryKind::Indenter {
-                sides,
-                motion,
-                bottom_y0,
-                ..
-            } => {
-                let bottom = bottom_y0 - motion.displacement_and_speed(w.time).0;
+            BoundaryKind::Indenter { sides, .. } => {
+                let bottom = b.indenter_bottom(w.time).expect("an indenter");
                 let top = hi.y.max(bottom + 1.0);
                 let ring = prism_corners(sides);
                 for i in 0..ring.len() {

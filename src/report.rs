@@ -194,6 +194,27 @@ pub fn read_force(dir: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
     Ok((d, f))
 }
 
+/// A compliant rig's record from `force.csv`: the indenter's own displacement (m) and the
+/// rig's force (N) at each row; empty when the indenter was driven rigidly.
+pub fn read_rig_record(dir: &Path) -> Result<Vec<(f64, f64)>, String> {
+    let path = RunFolder::new(dir).force_csv();
+    let mut rdr = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let headers = rdr.headers().map_err(err)?.clone();
+    let col = |name: &str| headers.iter().position(|h| h == name);
+    let (Some(own), Some(rig)) = (col("indenter_delta_m"), col("rig_force_n")) else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(err)?;
+        out.push((
+            rec[own].parse::<f64>().map_err(err)?,
+            rec[rig].parse::<f64>().map_err(err)?,
+        ));
+    }
+    Ok(out)
+}
+
 fn flat(v: &[Vec<[f64; 3]>]) -> Vec<[f64; 3]> {
     v.iter().flatten().cloned().collect()
 }
@@ -434,6 +455,18 @@ fn write_figures(
             },
             points: vec![(p.start * 1000.0, p.f_max / 1000.0), (p.end * 1000.0, p.f_max / 1000.0)],
             dashed: true,
+            markers: false,
+            colour: None,
+            tags: Vec::new(),
+        });
+    }
+    let rig = read_rig_record(dir)?;
+    if !rig.is_empty() {
+        series[0].name = "F(δ), δ of the drive".into();
+        series.push(Series {
+            name: "rig force against the indenter's own δ".into(),
+            points: rig.iter().map(|(d, f)| (d * 1000.0, f / 1000.0)).collect(),
+            dashed: false,
             markers: false,
             colour: None,
             tags: Vec::new(),

@@ -1,8 +1,11 @@
 //! The simulation: blocks, boundaries and parameters, and the time step as one visible
 //! sequence of stages (in the manner of Munjiza's Y code):
 //!
-//! 1. half kick with the forces of the last evaluation (v, L += ½ Δt F, T);
-//! 2. drift (x += Δt v; free rotation of the orientation), advance time;
+//! 1. half kick with the forces of the last evaluation (v, L += ½ Δt F, T), and of a
+//!    compliant indenter's rig, if there is one (`scene::Rig`: the indenter is then a body
+//!    of its own on the rig's spring, integrated by the same scheme);
+//! 2. drift (x += Δt v; free rotation of the orientation; the rigged indenter's δ += Δt δ̇),
+//!    advance time;
 //! 3. geometry: world vertices and bounding boxes of the blocks;
 //! 4. broad phase: the neighbour list (rebuilt only when the margin is used up);
 //! 5. contact: block pairs and block–boundary contacts, in parallel, reduced in a fixed
@@ -13,7 +16,7 @@
 //!    moment from the relative motion of its blocks, beside the contact law (whose
 //!    compression across the bond enters its shear strength); a bond that fails here
 //!    transmits nothing from this evaluation on;
-//! 6. half kick with the new forces;
+//! 6. half kick with the new forces (the blocks, and the rigged indenter);
 //! 7. stability check (finite state, speeds below `Numerics::max_speed`).
 //!
 //! Damping and friction in stage 5 see the half-step velocities of stage 1.
@@ -550,8 +553,10 @@ impl World {
         let dt = self.numerics.dt;
         let t0 = Instant::now();
         integrator::kick(&mut self.bodies, &self.total_force, &self.total_torque, 0.5 * dt);
+        self.kick_rigs(0.5 * dt);
         let parallel = self.bodies.len() >= self.parallelism.min_blocks;
         integrator::drift(&mut self.bodies, dt, parallel);
+        self.drift_rigs(dt);
         self.time = self.time_origin + (self.step_count + 1 - self.step_origin) as f64 * dt;
         self.step_count += 1;
         let t1 = Instant::now();
@@ -569,8 +574,37 @@ impl World {
         self.compute_forces();
         let t3 = Instant::now();
         integrator::kick(&mut self.bodies, &self.total_force, &self.total_torque, 0.5 * dt);
+        self.kick_rigs(0.5 * dt);
         self.timings.integration += t3.elapsed();
         self.check_stability()
+    }
+
+    /// Stages 1 and 6, the rig: δ̇ += h δ̈ for each rigged indenter whose drive has started,
+    /// with the rubble's force of the last evaluation. The first kick after the drive's start
+    /// takes the indenter force of that moment as the rig's preload F_0.
+    fn kick_rigs(&mut self, h: f64) {
+        let t = self.time;
+        for (b, f) in self.boundaries.iter_mut().zip(&self.boundary_force) {
+            if let BoundaryKind::Indenter {
+                motion, rig: Some(rig), ..
+            } = &mut b.kind
+            {
+                if t >= motion.start_time {
+                    let up = f.y;
+                    rig.preload.get_or_insert(up);
+                    rig.speed += h * rig.acceleration(motion.displacement_and_speed(t), up);
+                }
+            }
+        }
+    }
+
+    /// Stage 2, the rig: δ += Δt δ̇ of each rigged indenter.
+    fn drift_rigs(&mut self, dt: f64) {
+        for b in &mut self.boundaries {
+            if let BoundaryKind::Indenter { rig: Some(rig), .. } = &mut b.kind {
+                rig.delta += dt * rig.speed;
+            }
+        }
     }
 
     /// Stage 3: world vertices and boxes of every block (sequential: a few matrix–vector

@@ -130,6 +130,15 @@ impl RapierScene {
     /// Builds the rapier model of the scene `w` (blocks at their poses and velocities, the
     /// same boundaries) with block friction `w.numerics.friction`.
     pub fn new(w: World, settings: &RapierSettings) -> Result<Self, String> {
+        if w.boundaries
+            .iter()
+            .any(|b| matches!(b.kind, BoundaryKind::Indenter { rig: Some(_), .. }))
+        {
+            return Err(
+                "the rapier model drives the indenter rigidly: cross-check a scenario without indenter.rig_stiffness_n_m"
+                    .into(),
+            );
+        }
         let mut physics = PhysicsWorld::new();
         physics.gravity = to_parry(&Vector3::zeros());
         let ip = &mut physics.integration_parameters;

@@ -42,8 +42,8 @@ pub fn adopt_numerics(w: &mut World, wanted: Numerics, seconds: f64) -> Result<b
     Ok(true)
 }
 
-/// Gives a saved rubble's boundaries the punch scenario's boundary friction and indenter
-/// speed and acceleration: a saved state carries its boundaries from the run that saved it,
+/// Gives a saved rubble's boundaries the punch scenario's boundary friction, indenter speed
+/// and acceleration, and indenter rig: a saved state carries its boundaries from the run that saved it,
 /// and without this a punch scenario's `sheet.friction` or `indenter.speed_m_s` would be
 /// ignored. The geometry must stay the saved one (to `GEOMETRY_TOLERANCE_M`): a rubble formed
 /// against other walls, another sheet or another indenter is not the scene the scenario
@@ -73,9 +73,21 @@ pub fn adopt_boundaries(w: &mut World, wanted: &[Boundary]) -> Result<Vec<String
             ));
             saved.friction = want.friction;
         }
-        if let (BoundaryKind::Indenter { motion: m, .. }, BoundaryKind::Indenter { motion: n, .. }) =
+        if let (BoundaryKind::Indenter { motion: m, rig: r, .. }, BoundaryKind::Indenter { motion: n, rig: q, .. }) =
             (&mut saved.kind, &want.kind)
         {
+            if r != q {
+                let describe = |r: &Option<crate::scene::Rig>| {
+                    r.map_or("rigid".to_string(), |r| {
+                        format!(
+                            "rig k = {} N/m, m = {} kg, c = {} N s/m",
+                            r.stiffness, r.mass, r.damping
+                        )
+                    })
+                };
+                changes.push(format!("indenter: {} → {}", describe(r), describe(q)));
+                *r = *q;
+            }
             if m.speed != n.speed {
                 changes.push(format!("indenter: speed {} → {} m/s", m.speed, n.speed));
                 m.speed = n.speed;

@@ -194,10 +194,23 @@ pub fn punch<E: PunchEngine>(
         _ => unreachable!(),
     };
     let delta_of = |w: &World| delta_at(w, w.time);
+    // With a compliant rig, δ is the drive's and the indenter's own displacement and the
+    // rig's force are recorded beside it.
+    let rig_of = |w: &World| match &w.boundaries[k].kind {
+        BoundaryKind::Indenter {
+            motion, rig: Some(r), ..
+        } => Some((r.delta, r.force(motion.displacement_and_speed(w.time)))),
+        _ => None,
+    };
+    let rigged = rig_of(e.scene()).is_some();
     let csv_path = RunFolder::new(dir).force_csv();
     let mut csv = open_csv(
         &csv_path,
-        "delta_m,time_s,indenter_force_n,sheet_force_n,wall_force_n,samples",
+        if rigged {
+            "delta_m,time_s,indenter_force_n,sheet_force_n,wall_force_n,samples,indenter_delta_m,rig_force_n"
+        } else {
+            "delta_m,time_s,indenter_force_n,sheet_force_n,wall_force_n,samples"
+        },
         resume.map(|r| r.csv_bytes),
     )?;
     let bonds_path = RunFolder::new(dir).bonds_csv();
@@ -245,11 +258,13 @@ pub fn punch<E: PunchEngine>(
         acc.samples += 1;
         acc.element_pair_tests += e.scene().stats.tested_element_pairs;
         let w = e.scene();
+        let rig = rig_of(w);
+        acc.sum_rig += rig.map_or(0.0, |r| r.1);
         let delta = delta_of(w);
         let threshold = (acc.next_record + 1) as f64 * p.record_interval;
         if delta >= threshold - 1e-12 {
             let n = acc.samples as f64;
-            writeln!(
+            write!(
                 csv,
                 "{},{},{},{},{},{}",
                 threshold,
@@ -259,6 +274,11 @@ pub fn punch<E: PunchEngine>(
                 acc.sum_walls / n,
                 acc.samples
             )
+            .map_err(io)?;
+            match rig {
+                Some((own, _)) => writeln!(csv, ",{own},{}", acc.sum_rig / n),
+                None => writeln!(csv),
+            }
             .map_err(io)?;
             if let (Some(f), Some(set)) = (&mut bonds_csv, &w.bonds) {
                 let c = set.counts();
@@ -271,13 +291,14 @@ pub fn punch<E: PunchEngine>(
                     c.damaged,
                     c.broken_tension,
                     c.broken_shear,
-                    plug_buoyancy(w, &acc.reference_centroids, delta)
+                    plug_buoyancy(w, &acc.reference_centroids, rig.map_or(delta, |r| r.0))
                 )
                 .map_err(io)?;
             }
             acc.sum_indenter = 0.0;
             acc.sum_sheet = 0.0;
             acc.sum_walls = 0.0;
+            acc.sum_rig = 0.0;
             acc.samples = 0;
             acc.next_record += 1;
             pb.set_position((threshold * 1000.0).round() as u64);

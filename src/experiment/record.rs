@@ -84,6 +84,9 @@ pub struct PunchAccumulator {
     pub sum_indenter: f64,
     pub sum_sheet: f64,
     pub sum_walls: f64,
+    /// The compliant rig's force on the indenter (0 without a rig).
+    #[serde(default)]
+    pub sum_rig: f64,
     pub samples: u64,
     pub next_record: usize,
     pub next_snapshot: usize,

@@ -277,6 +277,13 @@ pub struct IndenterSpec {
     /// Displacement at which it stops (m). Default 0.7.
     pub max_displacement_m: Option<f64>,
     pub friction: Option<f64>,
+    /// Stiffness of a compliant loading rig (N/m): the indenter is driven through a spring
+    /// from the prescribed motion. Default: none (the indenter follows the motion exactly).
+    pub rig_stiffness_n_m: Option<f64>,
+    /// The indenter's mass on the rig (kg); required with `rig_stiffness_n_m`.
+    pub mass_kg: Option<f64>,
+    /// The rig's damping ratio ζ = c/(2√(k m)) (–). Default 0.
+    pub rig_damping_ratio: Option<f64>,
 }
 
 /// One block: a box (`size_m`) placed with its centroid at `position_m`, or a convex hull of

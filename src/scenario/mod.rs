@@ -4,10 +4,11 @@
 //! allowed. Every key carries its unit in its name; every default is the one documented in
 //! `dynamics::params`.
 
+use crate::dynamics::stability::damped_leapfrog_limit;
 use crate::dynamics::{Numerics, Physics};
 use crate::geometry::BlockShape;
 use crate::scene::rubble::{layout, RubbleSpec};
-use crate::scene::{Boundary, IndenterMotion};
+use crate::scene::{Boundary, BoundaryKind, IndenterMotion, Rig};
 use crate::settings::GenerationSettings;
 use crate::settings::PunchSettings;
 use crate::world::{BlockInit, SetupError, World};
@@ -374,9 +375,58 @@ impl Scenario {
             };
             let mut b = Boundary::indenter(y0, r, numerics.polygon_sides, motion);
             b.friction = c.friction("indenter.friction", ind.friction, 0.0)?;
+            if let BoundaryKind::Indenter { rig, .. } = &mut b.kind {
+                *rig = self.rig(&c, ind, numerics.dt)?;
+            }
             out.push(b);
         }
         Ok(out)
+    }
+
+    /// The indenter's compliant rig (`indenter.rig_stiffness_n_m`, `mass_kg`,
+    /// `rig_damping_ratio`), refused when its oscillation is too fast for the time step `dt`
+    /// (the leapfrog limit (2/ω)(√(1+ζ²) − ζ) of method §2.6).
+    fn rig(&self, c: &Ctx, ind: &IndenterSpec, dt: f64) -> Result<Option<Rig>, ScenarioError> {
+        let Some(k) = ind.rig_stiffness_n_m else {
+            for (key, v) in [
+                ("indenter.mass_kg", ind.mass_kg),
+                ("indenter.rig_damping_ratio", ind.rig_damping_ratio),
+            ] {
+                if let Some(v) = v {
+                    return Err(c.err(
+                        key,
+                        v,
+                        "applies only to a compliant rig: set indenter.rig_stiffness_n_m too",
+                    ));
+                }
+            }
+            return Ok(None);
+        };
+        let k = c.positive("indenter.rig_stiffness_n_m", k)?;
+        let m = match ind.mass_kg {
+            Some(m) => c.positive("indenter.mass_kg", m)?,
+            None => {
+                return Err(c.err(
+                    "indenter.rig_stiffness_n_m",
+                    k,
+                    "needs the indenter's mass on the rig: set indenter.mass_kg (kg, > 0)",
+                ))
+            }
+        };
+        let zeta = c.non_negative("indenter.rig_damping_ratio", ind.rig_damping_ratio.unwrap_or(0.0))?;
+        let rig = Rig::new(k, m, 2.0 * zeta * (k * m).sqrt());
+        let (omega, zeta) = rig.omega_zeta();
+        let limit = damped_leapfrog_limit(omega, zeta);
+        if dt > limit {
+            return Err(c.err(
+                "indenter.rig_stiffness_n_m",
+                k,
+                &format!(
+                    "puts the rig's oscillation (ω = {omega:.4e} rad/s with mass_kg = {m}) beyond the time step: numerics.dt_s = {dt:e} s exceeds its limit {limit:.4e} s; lower the stiffness or raise the mass"
+                ),
+            ));
+        }
+        Ok(Some(rig))
     }
 
     /// Block shapes and initial states.

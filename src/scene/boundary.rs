@@ -102,6 +102,66 @@ impl IndenterMotion {
     }
 }
 
+/// A compliant loading rig (method §3): the indenter, of mass `mass`, is driven through a
+/// spring of stiffness `stiffness` and a dashpot `damping` from the prescribed motion (the
+/// drive, δ_d(t) of [`IndenterMotion`]) instead of following it exactly:
+///
+/// ```text
+/// m δ̈ = F_0 + k (δ_d − δ) + c (δ̇_d − δ̇) − F_up
+/// ```
+///
+/// with δ the indenter's own downward displacement, F_up the rubble's upward force on it and
+/// F_0 the `preload`: the force the rig held it with when the drive set off (the indenter
+/// force at that instant), so that the indenter starts in balance. Before the drive's start
+/// the indenter is held where it is.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Rig {
+    /// k (N/m).
+    pub stiffness: f64,
+    /// The indenter's mass m (kg).
+    pub mass: f64,
+    /// c (N s/m).
+    pub damping: f64,
+    /// δ (m, downward).
+    pub delta: f64,
+    /// δ̇ (m/s, downward).
+    pub speed: f64,
+    /// F_0 (N, upward on the indenter); `None` until the drive starts.
+    pub preload: Option<f64>,
+}
+
+impl Rig {
+    /// A rig at rest, not yet engaged.
+    pub fn new(stiffness: f64, mass: f64, damping: f64) -> Self {
+        Rig {
+            stiffness,
+            mass,
+            damping,
+            delta: 0.0,
+            speed: 0.0,
+            preload: None,
+        }
+    }
+
+    /// The rig's force on the indenter, downward (N): F_0 + k (δ_d − δ) + c (δ̇_d − δ̇), for
+    /// the drive's `(δ_d, δ̇_d)`.
+    pub fn force(&self, drive: (f64, f64)) -> f64 {
+        self.preload.unwrap_or(0.0) + self.stiffness * (drive.0 - self.delta) + self.damping * (drive.1 - self.speed)
+    }
+
+    /// The indenter's downward acceleration δ̈ (m/s²) under the drive and the rubble's upward
+    /// force `up_force` (N).
+    pub fn acceleration(&self, drive: (f64, f64), up_force: f64) -> f64 {
+        (self.force(drive) - up_force) / self.mass
+    }
+
+    /// The rig's angular frequency ω = √(k/m) (rad/s) and damping ratio ζ = c/(2 m ω).
+    pub fn omega_zeta(&self) -> (f64, f64) {
+        let omega = (self.stiffness / self.mass).sqrt();
+        (omega, self.damping / (2.0 * self.mass * omega))
+    }
+}
+
 /// What kind of solid a boundary is.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum BoundaryKind {
@@ -117,11 +177,15 @@ pub enum BoundaryKind {
     },
     /// The indenter: a vertical prism around the y axis, infinite upward, bottom face at
     /// `bottom_y0 − δ(t)`; `sides` are its side planes at rest (vertical, so they do not move).
+    /// δ(t) is the prescribed `motion`, or with a `rig` the indenter's own displacement, which
+    /// the rig's spring drives from that motion.
     Indenter {
         bottom_y0: f64,
         radius: f64,
         sides: Vec<Plane>,
         motion: IndenterMotion,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rig: Option<Rig>,
     },
 }
 
@@ -247,6 +311,7 @@ impl Boundary {
                 radius,
                 sides: prism_sides(0.0, 0.0, radius, sides),
                 motion,
+                rig: None,
             },
             friction: 0.0,
         }
@@ -255,8 +320,18 @@ impl Boundary {
     /// Velocity of the boundary's material at time t (m/s).
     pub fn velocity(&self, t: f64) -> Vector3<f64> {
         match &self.kind {
-            BoundaryKind::Indenter { motion, .. } => Vector3::new(0.0, -motion.displacement_and_speed(t).1, 0.0),
+            BoundaryKind::Indenter { .. } => Vector3::new(0.0, -self.indenter_displacement_and_speed(t).1, 0.0),
             _ => Vector3::zeros(),
+        }
+    }
+
+    /// The indenter's own downward displacement and speed at time t (m, m/s): its prescribed
+    /// motion, or the rig's state; (0, 0) for other boundaries.
+    pub fn indenter_displacement_and_speed(&self, t: f64) -> (f64, f64) {
+        match &self.kind {
+            BoundaryKind::Indenter { rig: Some(r), .. } => (r.delta, r.speed),
+            BoundaryKind::Indenter { motion, .. } => motion.displacement_and_speed(t),
+            _ => (0.0, 0.0),
         }
     }
 
@@ -272,7 +347,7 @@ impl Boundary {
     /// Current bottom height of an indenter (m); `None` for other boundaries.
     pub fn indenter_bottom(&self, t: f64) -> Option<f64> {
         match &self.kind {
-            BoundaryKind::Indenter { bottom_y0, motion, .. } => Some(bottom_y0 - motion.displacement_and_speed(t).0),
+            BoundaryKind::Indenter { bottom_y0, .. } => Some(bottom_y0 - self.indenter_displacement_and_speed(t).0),
             _ => None,
         }
     }

@@ -6,4 +6,4 @@ pub mod buoyancy;
 pub mod drag;
 pub mod rubble;
 
-pub use boundary::{Boundary, BoundaryKind, IndenterMotion};
+pub use boundary::{Boundary, BoundaryKind, IndenterMotion, Rig};

@@ -88,9 +88,11 @@ fn write_failure_pattern(md: &mut String, root: &Path, sorted: &[(&Finished, Opt
         };
         let mm = (a.delta_m * 1e3).round();
         let field = f.case.dir.join(format!("field_{mm:.0}mm.svg"));
-        let link = field.strip_prefix(root).ok().filter(|_| field.exists()).map_or("–".into(), |rel| {
-            format!("[field_{mm:.0}mm.svg]({})", rel.display())
-        });
+        let link = field
+            .strip_prefix(root)
+            .ok()
+            .filter(|_| field.exists())
+            .map_or("–".into(), |rel| format!("[field_{mm:.0}mm.svg]({})", rel.display()));
         let _ = writeln!(
             md,
             "| {} | {} | {mm:.0} | {} | {} | {link} |",
