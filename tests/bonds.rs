@@ -1,6 +1,7 @@
 //! Freeze bonds in the world (method §2.7): the analytic two-block cases (pulled, sheared,
 //! bent, softened), energy of an undamped bonded pair, a bonded cantilever against the beam
-//! sum, and bitwise determinism and resume of a bonded scene.
+//! sum, bitwise determinism and resume of a bonded scene, a bonded punch's records, and the
+//! strong limit: a raft bonded at a strength nothing reaches goes down as one body.
 //!
 //! The two-block cases drive the blocks quasi-statically (poses set, forces re-evaluated)
 //! and take the bond's share of the force as the difference from the same world without
@@ -716,4 +717,109 @@ fn a_bonded_punch_records_its_bonds_and_zero_strength_bonds_change_no_force() {
     for d in [gen, plain, zero, strong, broken] {
         let _ = std::fs::remove_dir_all(d);
     }
+}
+
+/// A 3 × 3 raft of 1 × 0.2 × 1 m plates at `pitch` (m) pressed up against the sheet, with a
+/// 0.5 m indenter pushing the centre plate down through the sheet's hole; frictionless.
+/// Blocks are always fully submerged (method §2.5), so a plate pushed down keeps its net
+/// buoyancy B = (ρ_w − ρ_i) V g.
+fn raft(pitch: f64, bonds: &str) -> World {
+    let mut text = String::from(
+        "[numerics]\ndt_s = 1e-4\nfriction = 0.0\n[sheet]\n[indenter]\ndiameter_m = 0.5\nbottom_y_m = 0.0\nspeed_m_s = 0.05\n\
+         acceleration_m_s2 = 0.025\nstart_s = 0.2\n",
+    );
+    for i in -1..=1 {
+        for k in -1..=1 {
+            text += &format!(
+                "[[blocks]]\nsize_m = [1.0, 0.2, 1.0]\nposition_m = [{}, -0.0999996, {}]\n",
+                pitch * i as f64,
+                pitch * k as f64
+            );
+        }
+    }
+    text += bonds;
+    keelsim::scenario::Scenario::parse(&text, "raft.toml")
+        .unwrap()
+        .build("raft.toml")
+        .unwrap()
+        .0
+}
+
+/// Steps the raft to t = 1.5 s (δ = 21 mm) and returns, over the last 0.3 s: the mean
+/// indenter force (N) and the mean rate of change of the plates' momentum Σ m Δv_y / T (N,
+/// downward), then the plates' final centroids.
+fn push_raft(mut w: World) -> (f64, f64, Vec<Vector3<f64>>) {
+    let k = w.boundaries.iter().position(|b| b.name == "indenter").unwrap();
+    let m = 920.0 * 0.2;
+    let (mut sum, mut n) = (0.0, 0);
+    let mut v0 = 0.0;
+    let steps = (1.5 / w.numerics.dt).round() as usize;
+    let window = (0.3 / w.numerics.dt).round() as usize;
+    for step in 0..steps {
+        if step == steps - window {
+            v0 = w.bodies.velocity.iter().map(|v| v.y).sum::<f64>();
+        }
+        w.step().unwrap();
+        if step >= steps - window {
+            sum += w.boundary_force[k].y;
+            n += 1;
+        }
+    }
+    let v1 = w.bodies.velocity.iter().map(|v| v.y).sum::<f64>();
+    let t = n as f64 * w.numerics.dt;
+    (sum / n as f64, -m * (v1 - v0) / t, w.bodies.position.clone())
+}
+
+#[test]
+fn a_huge_bond_strength_makes_the_raft_go_down_as_one_body() {
+    let physics = Physics::default();
+    let b = (physics.water_density - physics.ice_density) * 0.2 * physics.gravity;
+    // Down is positive: over a window where nothing but the indenter and buoyancy acts on the
+    // plates, the indenter's mean force is F = n B + Σ m Δv/T, the plates' momentum balance
+    // (n plates pushed down). The plate chatters on the indenter's stiff penalty contact
+    // (F swings 0–2 kN about B), so Σ m Δv/T is not the drive's m a and is measured; the
+    // balance then holds to the sampling's rectangle rule, Δt ΔF/(2T) < 1 N.
+    let before = raft(1.001, "").bodies.position.clone();
+    // Unbonded plates 1 mm apart: only the centre plate goes down. (Touching plates sheared
+    // past each other would add the penalty overlap's own push, which drives a sheared
+    // overlap further apart: a bonded raft does not shear, so it has none.)
+    let (free, inertia, after) = push_raft(raft(1.001, ""));
+    assert!(
+        (free - (b + inertia)).abs() < 1.0,
+        "unbonded F = {free} N, B + Σ m Δv/T = {} N",
+        b + inertia
+    );
+    let down: Vec<f64> = before.iter().zip(&after).map(|(p, q)| p.y - q.y).collect();
+    assert!(
+        down[4] > 0.015 && down.iter().enumerate().all(|(j, d)| j == 4 || d.abs() < 2e-4),
+        "{down:?}"
+    );
+    // Overlapping by 1 mm and bonded at a strength nothing reaches and ten times the default
+    // stiffness, the nine plates go down together: F = 9 B + Σ m Δv/T, and the raft stays
+    // rigid to the bonds' elastic bending. A joint beside the centre carries at most three
+    // plates' buoyancy at 1.5 m, M = 800 N m, over the second moment of its bonded area
+    // I = ⅓ × 1 m × (0.2 m)³/12 = 2.2e-4 m⁴: it turns by M/(k_n I) = 3.6e-4 rad and opens by
+    // that times h/2 = 36 µm at its edge, 72 µm across the raft's two joints; 0.1 mm bounds
+    // the change of any centroid distance.
+    let bonded_raft = || {
+        raft(
+            0.999,
+            "[bonds]\nfreeze_at = \"start\"\ncohesion_pa = 1e9\ntensile_strength_pa = 1e9\nnormal_stiffness_n_m3 = 1e10\n",
+        )
+    };
+    let before = bonded_raft().bodies.position.clone();
+    let (bonded, inertia, after) = push_raft(bonded_raft());
+    assert!(
+        (bonded - (9.0 * b + inertia)).abs() < 1.0,
+        "bonded F = {bonded} N, 9 B + Σ m Δv/T = {} N",
+        9.0 * b + inertia
+    );
+    assert!(after.iter().zip(&before).all(|(q, p)| p.y - q.y > 0.015), "{after:?}");
+    let mut worst: f64 = 0.0;
+    for i in 0..9 {
+        for j in 0..i {
+            worst = worst.max(((after[i] - after[j]).norm() - (before[i] - before[j]).norm()).abs());
+        }
+    }
+    assert!(worst < 1e-4, "the raft deformed by {worst} m");
 }
