@@ -70,6 +70,56 @@ fn kpa(x: Option<f64>, decimals: usize) -> String {
         .map_or("–".into(), |v| figure::fixed(v / 1e3, decimals))
 }
 
+/// The references' findings, as numbers per bonded case beside its rubble's unbonded run:
+/// the gain in τ_δ0, the drop after the peak, the plug's share of the residual load, and how
+/// the bonds failed.
+fn write_findings(md: &mut String, sorted: &[(&Finished, Option<Bonding>)]) -> Result<(), String> {
+    let _ = writeln!(md, "## The references' findings, case by case\n");
+    let _ = writeln!(
+        md,
+        "Field and laboratory records peak early and drop to a residual load; the 2D FEM–DEM reference found \
+         the buoyancy of the plug pushed down easily taken for that residual; rubble beams failed progressively \
+         in shear when weakly bonded and in bending when strongly bonded. Per bonded case: the gain of τ_δ0 over \
+         the unbonded run of its rubble and μ, the drop (F_P − F_R)/F_P, the plug's net buoyancy as a share of \
+         F_R, the share of its bonds broken by the end, and the share of those broken in tension (a bending or \
+         plug failure opens bonds; a shear failure slides them).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| rubble | variant | c (kPa) | τ_δ0 gain (%) | drop after the peak (%) | plug buoyancy / F_R (%) | bonds broken (%) | of them in tension (%) |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let pct = |x: Option<f64>| x.filter(|v| v.is_finite()).map_or("–".into(), |v| figure::fixed(100.0 * v, 1));
+    for (f, law) in sorted {
+        let (Some(law), Some(b)) = (law, f.summary.bonded.as_ref()) else {
+            continue;
+        };
+        let base = sorted.iter().find(|(g, l)| {
+            l.is_none() && g.case.rubble == f.case.rubble && g.case.friction == f.case.friction
+        });
+        let gain = base
+            .and_then(|(g, _)| Some(f.summary.tau_delta0_pa? / g.summary.tau_delta0_pa? - 1.0));
+        let drop = b.peak.map(|p| (p.f_peak_n - p.f_residual_n) / p.f_peak_n);
+        let plug = b.peak.map(|p| b.plug_buoyancy_end_n / p.f_residual_n);
+        let broken = b.broken_tension + b.broken_shear;
+        let share = |n: usize, of: usize| (of > 0).then(|| n as f64 / of as f64);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            f.case.rubble,
+            f.case.variant,
+            figure::fixed(law.cohesion / 1e3, 0),
+            pct(gain),
+            pct(drop),
+            pct(plug),
+            pct(share(broken, b.bonds_formed)),
+            pct(share(b.broken_tension, broken)),
+        );
+    }
+    let _ = writeln!(md);
+    Ok(())
+}
+
 /// The failure pattern of each case at its deepest field δ: the failure angle α_t, the
 /// compaction, and the displacement field v_r/δ of its run folder, so the unbonded and the
 /// bonded fields of one rubble sit in one row.
@@ -176,6 +226,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         "\nBonded cases {} the blocks pressing into the sheet's underside to it.\n",
         if to_sheet { "bond" } else { "do not bond" }
     );
+
+    write_findings(&mut md, &sorted)?;
 
     // The field ranges.
     let _ = writeln!(md, "## Which bond strength gives the field's strengths\n");
