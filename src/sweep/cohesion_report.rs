@@ -65,6 +65,16 @@ fn peak_of(f: &Finished) -> Result<Option<PeakResidual>, String> {
     ))
 }
 
+/// A case's name in the figures: its cohesion, or for an unbonded case other than `base`
+/// (another rig, say) its variant's name.
+fn label(f: &Finished, law: &Option<Bonding>) -> String {
+    match law {
+        Some(l) => format!("c = {} kPa", figure::fixed(l.cohesion / 1e3, 0)),
+        None if f.case.variant == "base" => "unbonded".into(),
+        None => format!("unbonded, {}", f.case.variant),
+    }
+}
+
 fn kpa(x: Option<f64>, decimals: usize) -> String {
     x.filter(|v| v.is_finite())
         .map_or("–".into(), |v| figure::fixed(v / 1e3, decimals))
@@ -89,16 +99,18 @@ fn write_findings(md: &mut String, sorted: &[(&Finished, Option<Bonding>)]) -> R
         "| rubble | variant | c (kPa) | τ_δ0 gain (%) | drop after the peak (%) | plug buoyancy / F_R (%) | bonds broken (%) | of them in tension (%) |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
-    let pct = |x: Option<f64>| x.filter(|v| v.is_finite()).map_or("–".into(), |v| figure::fixed(100.0 * v, 1));
+    let pct = |x: Option<f64>| {
+        x.filter(|v| v.is_finite())
+            .map_or("–".into(), |v| figure::fixed(100.0 * v, 1))
+    };
     for (f, law) in sorted {
         let (Some(law), Some(b)) = (law, f.summary.bonded.as_ref()) else {
             continue;
         };
-        let base = sorted.iter().find(|(g, l)| {
-            l.is_none() && g.case.rubble == f.case.rubble && g.case.friction == f.case.friction
+        let base = sorted.iter().find(|(g, _)| {
+            g.case.variant == "base" && g.case.rubble == f.case.rubble && g.case.friction == f.case.friction
         });
-        let gain = base
-            .and_then(|(g, _)| Some(f.summary.tau_delta0_pa? / g.summary.tau_delta0_pa? - 1.0));
+        let gain = base.and_then(|(g, _)| Some(f.summary.tau_delta0_pa? / g.summary.tau_delta0_pa? - 1.0));
         let drop = b.peak.map(|p| (p.f_peak_n - p.f_residual_n) / p.f_peak_n);
         let plug = b.peak.map(|p| b.plug_buoyancy_end_n / p.f_residual_n);
         let broken = b.broken_tension + b.broken_shear;
@@ -213,12 +225,15 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 .as_ref()
                 .map_or("–".into(), |p| figure::fixed(p.wall_time_s / 60.0, 1)),
         );
-        strengths.push(Strength {
-            rubble: f.case.rubble.clone(),
-            cohesion_kpa: c_of(law) / 1e3,
-            tau_delta0_kpa: s.tau_delta0_pa.map(|t| t / 1e3),
-            tau_pr_kpa: peak.map(|p| p.tau_peak_residual_pa / 1e3),
-        });
+        // The field ranges compare bond strengths: of the unbonded cases, only `base`.
+        if law.is_some() || f.case.variant == "base" {
+            strengths.push(Strength {
+                rubble: f.case.rubble.clone(),
+                cohesion_kpa: c_of(law) / 1e3,
+                tau_delta0_kpa: s.tau_delta0_pa.map(|t| t / 1e3),
+                tau_pr_kpa: peak.map(|p| p.tau_peak_residual_pa / 1e3),
+            });
+        }
     }
     let to_sheet = sorted.iter().filter_map(|(_, l)| *l).any(|l| l.to_sheet);
     let _ = writeln!(
@@ -277,14 +292,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let mut force = Vec::new();
         let mut broken = Vec::new();
         for (k, (f, law)) in sorted.iter().filter(|(f, _)| f.case.rubble == *r).enumerate() {
-            let name = format!(
-                "{} μ = {}",
-                law.map_or("unbonded".into(), |l| format!(
-                    "c = {} kPa",
-                    figure::fixed(l.cohesion / 1e3, 0)
-                )),
-                f.case.friction
-            );
+            let name = format!("{} μ = {}", label(f, law), f.case.friction);
             let (d, fv) = crate::report::read_force(&f.case.dir)?;
             let smooth = analysis::moving_average(&d, &fv, 0.005);
             force.push(Series {
