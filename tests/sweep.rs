@@ -852,5 +852,18 @@ fn cohesion_sweep_reports_the_bonds_beside_the_unbonded_run() {
     assert!(bonds > 0, "{strong}");
     assert!(dir.join("co_force_a.svg").exists() && dir.join("co_broken_a.svg").exists());
     assert!(md.contains("| Heinonen 2004: 1.3–18 kPa | a |"), "{md}");
+    // The findings compare the bonded case with `base`; the failure pattern lists both.
+    let finding = md
+        .lines()
+        .find(|l| l.starts_with("| a | strong | 100 |"))
+        .unwrap_or_else(|| panic!("no findings row: {md}"));
+    assert_eq!(finding.split('|').count(), 10, "{finding}");
+    assert!(
+        md.lines()
+            .filter(|l| l.starts_with("| a | base | 30 |") || l.starts_with("| a | strong | 30 |"))
+            .count()
+            == 2,
+        "no failure-pattern rows: {md}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
