@@ -178,7 +178,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
          largest force of the record smoothed over the plateau rule's window, at δ_P; F_R the mean force over \
          the last {:.0} % of the record; F_MAX the plateau rule's; τ_δ0 = F_MAX/(π d h_δ0) and \
          τ_PR = (F_P − F_R)/(π d h_δ0). Bonds broken and the plug's net buoyancy (the blocks that have moved \
-         down by more than δ/2) are at the end of the record. The wall time is the punch's own.\n",
+         down by more than δ/2) are at the end of the record. The wall time is the punch's own, on two cores with builds and tests beside some of them (an upper bound), \
+         given for the cases this study ran (the `base` runs are other studies' and were timed there).\n",
         m.name,
         100.0 * analysis::RESIDUAL_SHARE
     );
@@ -223,6 +224,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             kpa(b.map(|b| b.plug_buoyancy_end_n), 1),
             s.punch
                 .as_ref()
+                .filter(|_| f.case.variant != "base")
                 .map_or("–".into(), |p| figure::fixed(p.wall_time_s / 60.0, 1)),
         );
         // The field ranges compare bond strengths: of the unbonded cases, only `base`.
