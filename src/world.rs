@@ -580,8 +580,8 @@ impl World {
     }
 
     /// Stages 1 and 6, the rig: δ̇ += h δ̈ for each rigged indenter whose drive has started,
-    /// with the rubble's force of the last evaluation. The first kick after the drive's start
-    /// takes the indenter force of that moment as the rig's preload F_0.
+    /// with the rubble's force of the last evaluation. A rig without a preload F_0 (one the
+    /// punch did not set) takes the indenter force of the first kick.
     fn kick_rigs(&mut self, h: f64) {
         let t = self.time;
         for (b, f) in self.boundaries.iter_mut().zip(&self.boundary_force) {

@@ -125,6 +125,34 @@ pub fn plug_buoyancy(w: &World, reference: &[[f64; 3]], delta: f64) -> f64 {
         .fold(0.0, |sum, b| sum + b)
 }
 
+/// How long a rigged indenter is held before its drive starts (s), to take the rig's
+/// preload F_0 as the mean indenter force: an instant's force would start the indenter out
+/// of balance by the contacts' chatter.
+pub const RIG_PRELOAD_WINDOW_S: f64 = 0.1;
+
+/// With a compliant rig, holds the indenter for [`RIG_PRELOAD_WINDOW_S`] and returns the mean
+/// upward force on it (N), the rig's preload; `None` (and no step) without a rig.
+fn hold_for_rig_preload<E: PunchEngine>(e: &mut E, k: usize, dir: &Path) -> Result<Option<f64>, PhaseError> {
+    let w = e.scene_mut();
+    let BoundaryKind::Indenter {
+        motion, rig: Some(_), ..
+    } = &mut w.boundaries[k].kind
+    else {
+        return Ok(None);
+    };
+    motion.start_time = f64::MAX;
+    let steps = (RIG_PRELOAD_WINDOW_S / w.numerics.dt).ceil().max(1.0) as usize;
+    let mut sum = 0.0;
+    for _ in 0..steps {
+        e.advance().map_err(|source| PhaseError::Unstable {
+            source,
+            dir: dir.to_path_buf(),
+        })?;
+        sum += e.boundary_force(k).y;
+    }
+    Ok(Some(sum / steps as f64))
+}
+
 /// The bonds' record header (`bonds.csv`).
 const BONDS_HEADER: &str = "delta_m,time_s,intact,damaged,broken_tension,broken_shear,plug_buoyancy_n";
 
@@ -158,7 +186,7 @@ pub fn punch<E: PunchEngine>(
         .filter(|(_, b)| matches!(b.kind, BoundaryKind::HalfSpace { .. }))
         .map(|(i, _)| i)
         .collect();
-    let start_time = resume.map_or(w.time, |r| r.started_at);
+    let mut start_time = resume.map_or(w.time, |r| r.started_at);
     let (steps_before, wall_before) = resume.map_or((0, 0.0), |p| (p.steps_before, p.wall_before_s));
     if resume.is_none() {
         if let Some(mu) = p.friction {
@@ -187,6 +215,16 @@ pub fn punch<E: PunchEngine>(
         if let Some(r) = p.active_radius {
             let mask = far_field_mask(e.scene(), r);
             e.fix_blocks(mask).map_err(PhaseError::Io)?;
+        }
+        if let Some(preload) = hold_for_rig_preload(e, k, dir)? {
+            start_time = e.scene().time;
+            if let BoundaryKind::Indenter {
+                motion, rig: Some(rig), ..
+            } = &mut e.scene_mut().boundaries[k].kind
+            {
+                motion.start_time = start_time;
+                rig.preload = Some(preload);
+            }
         }
     }
     let delta_at = |w: &World, t: f64| match &w.boundaries[k].kind {

@@ -111,9 +111,10 @@ impl IndenterMotion {
 /// ```
 ///
 /// with δ the indenter's own downward displacement, F_up the rubble's upward force on it and
-/// F_0 the `preload`: the force the rig held it with when the drive set off (the indenter
-/// force at that instant), so that the indenter starts in balance. Before the drive's start
-/// the indenter is held where it is.
+/// F_0 the `preload`: the force the rig held it with before the drive set off, so that the
+/// indenter starts in balance (the punch holds the indenter and takes the mean force,
+/// `experiment::punch::RIG_PRELOAD_WINDOW_S`; otherwise the step takes the force at the
+/// drive's start). Before the drive's start the indenter is held where it is.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rig {
     /// k (N/m).
