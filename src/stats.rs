@@ -1,21 +1,15 @@
 //! The statistics of the reports: means, sample standard deviations, Student-t confidence
 //! intervals of a mean, ranges, relative changes, medians, least-squares lines and planes with
-//! the confidence intervals of their coefficients. The t quantiles are a table
-//! (to three decimals, as the reports print them) rather than a statistics crate: the
-//! reports need one quantile of a few small samples.
+//! the confidence intervals of their coefficients. The t quantiles come from `statrs`.
 
-/// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom (table to 30,
-/// then the normal's 1.96).
+/// Two-sided 95 % (upper 97.5 %) quantile of Student's t with `dof` degrees of freedom; NaN
+/// for none.
 pub fn t975(dof: usize) -> f64 {
-    const T: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
-        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
-    ];
+    use statrs::distribution::{ContinuousCDF, StudentsT};
     if dof == 0 {
-        f64::NAN
-    } else {
-        T.get(dof - 1).copied().unwrap_or(1.96)
+        return f64::NAN;
     }
+    StudentsT::new(0.0, 1.0, dof as f64).map_or(f64::NAN, |t| t.inverse_cdf(0.975))
 }
 
 /// Mean, sample standard deviation and the half-width of the 95 % confidence interval of the
@@ -142,14 +136,29 @@ mod tests {
 
     #[test]
     fn confidence_interval_of_a_known_sample() {
-        // 1, 2, 3, 4, 5: mean 3, sd √2.5, half-width t(4) sd/√5 = 2.776 · 0.7071.
+        // 1, 2, 3, 4, 5: mean 3, sd √2.5, half-width t(4) sd/√5 = 2.7764451 · 0.7071.
         let (m, sd, ci) = mean_sd_ci(&[1.0, 2.0, 3.0, 4.0, 5.0]);
         assert_eq!(m, 3.0);
         assert!((sd - 2.5f64.sqrt()).abs() < 1e-12);
-        assert!((ci - 2.776 * (2.5f64 / 5.0).sqrt()).abs() < 1e-12);
+        assert!((ci - 2.7764451 * (2.5f64 / 5.0).sqrt()).abs() < 1e-7);
         let (m, sd, ci) = mean_sd_ci(&[4.0]);
         assert!(m == 4.0 && sd.is_nan() && ci.is_nan());
-        assert_eq!(t975(100), 1.96);
+    }
+
+    #[test]
+    fn t_quantiles_match_the_tables_and_tend_to_the_normal() {
+        // Closed forms at 1 and 2 degrees of freedom: tan(π (p − ½)) and
+        // (2p − 1)/√(2 p (1 − p)) at p = 0.975.
+        let p = 0.975f64;
+        assert!((t975(1) - (std::f64::consts::PI * (p - 0.5)).tan()).abs() < 1e-9);
+        assert!((t975(2) - (2.0 * p - 1.0) / (2.0 * p * (1.0 - p)).sqrt()).abs() < 1e-9);
+        // Published values (to their 3 decimals), also beyond the 30 degrees of freedom where
+        // tables usually stop, and the normal's 1.95996 approached as 1/ν.
+        for (dof, t) in [(10, 2.228), (30, 2.042), (40, 2.021), (60, 2.000), (120, 1.980)] {
+            assert!((t975(dof) - t).abs() < 5e-4, "t({dof}) = {}", t975(dof));
+        }
+        assert!((t975(10_000) - 1.959_964).abs() < 3e-4);
+        assert!(t975(0).is_nan());
     }
 
     #[test]
@@ -179,12 +188,13 @@ mod tests {
     #[test]
     fn least_squares_plane_meets_the_line_and_its_standard_errors() {
         // One regressor: the line above, se(slope)² = σ̂² / Sxx = (0.2 / 2) / 5 and
-        // se(intercept)² = σ̂² (1/n + x̄² / Sxx) = 0.1 (1/4 + 2.25 / 5), t(2) = 4.303.
+        // se(intercept)² = σ̂² (1/n + x̄² / Sxx) = 0.1 (1/4 + 2.25 / 5), t(2) = 4.3027.
         let x: Vec<Vec<f64>> = (0..4).map(|i| vec![i as f64]).collect();
         let f = multiple_fit(&x, &[0.0, 1.0, 1.0, 2.0]).unwrap();
         assert!((f.coefficients[0] - 0.1).abs() < 1e-12 && (f.coefficients[1] - 0.6).abs() < 1e-12);
-        assert!((f.ci[1] - 4.303 * 0.02f64.sqrt()).abs() < 1e-12);
-        assert!((f.ci[0] - 4.303 * (0.1 * (0.25 + 0.45f64)).sqrt()).abs() < 1e-12);
+        let t2 = t975(2);
+        assert!((f.ci[1] - t2 * 0.02f64.sqrt()).abs() < 1e-12);
+        assert!((f.ci[0] - t2 * (0.1 * (0.25 + 0.45f64)).sqrt()).abs() < 1e-12);
         // On the plane y = 1 + 2 a − 3 b: exact coefficients, zero intervals.
         let x: Vec<Vec<f64>> = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (2.0, 1.0)]
             .iter()

@@ -202,8 +202,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let _ = writeln!(md, "\n## The ratio rapier / native\n");
         let _ = writeln!(
             md,
-            "Mean ± sample sd [95 % confidence interval of the mean, Student t] of the ratio over \
-             the pairs of each group.\n"
+            "Mean ± sample sd [95 % confidence interval of the mean, Student's t with n − 1 \
+             degrees of freedom] of the ratio over the pairs of each group.\n"
         );
         let _ = writeln!(
             md,
@@ -333,7 +333,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let _ = writeln!(
             md,
             "Mean τ_δ0 over the rubbles punched by both engines, by protocol and μ: mean ± sample \
-             sd [95 % confidence interval of the mean].\n"
+             sd [95 % confidence interval of the mean, Student's t with n − 1 degrees of freedom].\n"
         );
         let _ = writeln!(
             md,
@@ -602,7 +602,7 @@ fn quick_look_section(md: &mut String, pairs: &[Pair], mus: &[f64]) {
     let _ = writeln!(
         md,
         "Over the {} pairs rapier's F_MAX (and τ_δ0, on the same h_δ0) is {} % off the \
-         native one [95 % CI {} … {} %]: {}. Its cost against the native engine's, \
+         native one [95 % CI of the mean over the pairs, Student's t, {} … {} %]: {}. Its cost against the native engine's, \
          both run back to back on one full-scale rubble by `benches/engines.sh`, is in \
          `validation/performance.md` (the cost table above mixes runs made by different \
          versions of keelsim on a machine shared with other work). Take it for a first look at a rubble or a \

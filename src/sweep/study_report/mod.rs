@@ -177,7 +177,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
          is compared on the travel all of them reached, δ ≤ {:.0} mm: F_MAX is the run's \
          plateau rule applied to its force record up to there (a run that ends there keeps \
          its own F_MAX). Means come with their sample standard deviation (sd) and the 95 % \
-         confidence interval of the mean (Student's t).\n",
+         confidence interval of the mean (Student's t, n − 1 degrees of freedom); the \
+         coefficients of a least-squares fit with theirs (Student's t, n − p for p \
+         coefficients).\n",
         m.name,
         base.len(),
         plural(base.len()),
