@@ -28,11 +28,16 @@ struct Bonding {
     cohesion: f64,
     tensile: f64,
     to_sheet: bool,
+    /// Whether every other bond setting is at its `[bonds]` default (the study's ladder of
+    /// strengths), not one of the variants that probe the patch or the stiffness.
+    on_ladder: bool,
 }
 
 /// A case's strengths for the field ranges: its rubble, c (kPa), τ_δ0 and τ_PR (kPa).
 struct Strength {
     rubble: String,
+    variant: String,
+    on_ladder: bool,
     cohesion_kpa: f64,
     tau_delta0_kpa: Option<f64>,
     tau_pr_kpa: Option<f64>,
@@ -42,12 +47,23 @@ struct Strength {
 fn bonding(f: &Finished) -> Option<Bonding> {
     let sc = Scenario::parse(&f.summary.inputs, "inputs").ok()?;
     let (rule, _) = sc.bonds("inputs").ok()??;
+    let d = crate::contact::bond_set::Freezing::default();
     Some(Bonding {
         cohesion: rule.law.cohesion,
         tensile: rule.law.tensile_strength,
         to_sheet: rule.to_sheet,
+        on_ladder: rule.gap == d.gap
+            && rule.area_ratio == d.area_ratio
+            && rule.fraction == d.fraction
+            && rule.law.normal_stiffness == d.law.normal_stiffness
+            && rule.law.shear_stiffness == d.law.shear_stiffness
+            && rule.law.friction_angle == d.law.friction_angle
+            && rule.law.softening_energy == d.law.softening_energy,
     })
 }
+
+/// One of a case's strengths (kPa).
+type StrengthOf = fn(&Strength) -> Option<f64>;
 
 /// How many bonds a row of `bonds.csv` holds broken in one mode.
 type BrokenCount = fn(&crate::report::BondRow) -> f64;
@@ -78,6 +94,75 @@ fn label(f: &Finished, law: &Option<Bonding>) -> String {
 fn kpa(x: Option<f64>, decimals: usize) -> String {
     x.filter(|v| v.is_finite())
         .map_or("–".into(), |v| figure::fixed(v / 1e3, decimals))
+}
+
+/// τ_δ0 and τ_PR against the cohesion: a line per rubble through its ladder of strengths,
+/// a marker per probing variant, and the lowest field strength (Heinonen's 1.3 kPa).
+fn write_strength_figure(
+    md: &mut String,
+    root: &Path,
+    name: &str,
+    strengths: &[Strength],
+    rubbles: &[&str],
+) -> Result<(), String> {
+    let mut series = Vec::new();
+    for (k, r) in rubbles.iter().enumerate() {
+        let of = |ladder: bool| {
+            strengths
+                .iter()
+                .filter(move |s| s.rubble == *r && s.on_ladder == ladder)
+        };
+        let picks: [(&str, StrengthOf, bool); 2] =
+            [("τ_δ0", |s| s.tau_delta0_kpa, false), ("τ_PR", |s| s.tau_pr_kpa, true)];
+        for (what, pick, dashed) in picks {
+            series.push(Series {
+                name: format!("{what}, {r}"),
+                points: of(true).filter_map(|s| Some((s.cohesion_kpa, pick(s)?))).collect(),
+                dashed,
+                markers: false,
+                colour: Some(k),
+                tags: Vec::new(),
+            });
+            for s in of(false) {
+                if let Some(t) = pick(s) {
+                    series.push(Series {
+                        name: format!("{what}, {r}, {}", s.variant),
+                        points: vec![(s.cohesion_kpa, t)],
+                        dashed,
+                        markers: true,
+                        colour: Some(k),
+                        tags: Vec::new(),
+                    });
+                }
+            }
+        }
+    }
+    let (_, lowest, _) = FIELD_RANGES_KPA
+        .iter()
+        .copied()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("field ranges");
+    let c_max = strengths.iter().map(|s| s.cohesion_kpa).fold(0.0, f64::max);
+    series.push(Series {
+        name: format!("lowest field strength, {lowest} kPa"),
+        points: vec![(0.0, lowest), (c_max, lowest)],
+        dashed: true,
+        markers: false,
+        colour: None,
+        tags: Vec::new(),
+    });
+    let file = format!("{name}_strength.svg");
+    std::fs::write(
+        root.join(&file),
+        figure::line_plot("Strength against bond cohesion", "c [kPa]", "τ [kPa]", &series, true)?,
+    )
+    .map_err(|e| e.to_string())?;
+    let _ = writeln!(
+        md,
+        "\nτ_δ0 (solid) and τ_PR (dashed) against c, a line per rubble through the cases whose other bond \
+         settings are the defaults, a marker per variant that changes them:\n\n![τ against c]({file})\n"
+    );
+    Ok(())
 }
 
 /// The references' findings, as numbers per bonded case beside its rubble's unbonded run:
@@ -231,6 +316,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         if law.is_some() || f.case.variant == "base" {
             strengths.push(Strength {
                 rubble: f.case.rubble.clone(),
+                variant: f.case.variant.clone(),
+                on_ladder: law.is_none_or(|l| l.on_ladder),
                 cohesion_kpa: c_of(law) / 1e3,
                 tau_delta0_kpa: s.tau_delta0_pa.map(|t| t / 1e3),
                 tau_pr_kpa: peak.map(|p| p.tau_peak_residual_pa / 1e3),
@@ -262,7 +349,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     rubbles.dedup();
     for (source, lo, hi) in FIELD_RANGES_KPA {
         for r in &rubbles {
-            let within = |pick: fn(&Strength) -> Option<f64>| {
+            let within = |pick: StrengthOf| {
                 let cs: Vec<String> = strengths
                     .iter()
                     .filter(|s| s.rubble == *r && pick(s).is_some_and(|t| (lo..=hi).contains(&t)))
@@ -282,6 +369,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             );
         }
     }
+
+    write_strength_figure(&mut md, root, &m.name, &strengths, &rubbles)?;
 
     // Pictures, one pair per rubble.
     let _ = writeln!(md, "\n## F(δ) and the plug's buoyancy; bonds broken against δ\n");
