@@ -338,7 +338,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let _ = writeln!(
         md,
         "For each field range of punch-test shear strengths, the cohesions c (kPa) whose strength falls in it, \
-         by each definition.\n"
+         by each definition (with the variant's name where its other bond settings are not the defaults).\n"
     );
     let _ = writeln!(
         md,
@@ -353,7 +353,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 let cs: Vec<String> = strengths
                     .iter()
                     .filter(|s| s.rubble == *r && pick(s).is_some_and(|t| (lo..=hi).contains(&t)))
-                    .map(|s| figure::fixed(s.cohesion_kpa, 0))
+                    .map(|s| match s.on_ladder {
+                        true => figure::fixed(s.cohesion_kpa, 0),
+                        false => format!("{} ({})", figure::fixed(s.cohesion_kpa, 0), s.variant),
+                    })
                     .collect();
                 if cs.is_empty() {
                     "none".to_string()
