@@ -91,6 +91,19 @@ fn label(f: &Finished, law: &Option<Bonding>) -> String {
     }
 }
 
+/// Writes the line plot of `series` (y from zero) to `<root>/<file>`.
+fn write_plot(
+    root: &Path,
+    file: &str,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+) -> Result<(), String> {
+    let svg = figure::line_plot(title, xlabel, ylabel, series, true)?;
+    std::fs::write(root.join(file), svg).map_err(|e| format!("{}: {e}", root.join(file).display()))
+}
+
 fn kpa(x: Option<f64>, decimals: usize) -> String {
     x.filter(|v| v.is_finite())
         .map_or("–".into(), |v| figure::fixed(v / 1e3, decimals))
@@ -152,11 +165,14 @@ fn write_strength_figure(
         tags: Vec::new(),
     });
     let file = format!("{name}_strength.svg");
-    std::fs::write(
-        root.join(&file),
-        figure::line_plot("Strength against bond cohesion", "c [kPa]", "τ [kPa]", &series, true)?,
-    )
-    .map_err(|e| e.to_string())?;
+    write_plot(
+        root,
+        &file,
+        "Strength against bond cohesion",
+        "c [kPa]",
+        "τ [kPa]",
+        &series,
+    )?;
     let _ = writeln!(
         md,
         "\nτ_δ0 (solid) and τ_PR (dashed) against c, a line per rubble through the cases whose other bond \
@@ -435,19 +451,18 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             }
         }
         let file = format!("{}_force_{r}.svg", m.name);
-        std::fs::write(
-            root.join(&file),
-            figure::line_plot(&format!("F(δ), rubble {r}"), "δ [mm]", "F [kN]", &force, true)?,
-        )
-        .map_err(|e| e.to_string())?;
+        write_plot(root, &file, &format!("F(δ), rubble {r}"), "δ [mm]", "F [kN]", &force)?;
         let _ = writeln!(md, "![F(δ) of {r}]({file})\n");
         if !broken.is_empty() {
             let file = format!("{}_broken_{r}.svg", m.name);
-            std::fs::write(
-                root.join(&file),
-                figure::line_plot(&format!("Bonds broken, rubble {r}"), "δ [mm]", "bonds", &broken, true)?,
-            )
-            .map_err(|e| e.to_string())?;
+            write_plot(
+                root,
+                &file,
+                &format!("Bonds broken, rubble {r}"),
+                "δ [mm]",
+                "bonds",
+                &broken,
+            )?;
             let _ = writeln!(md, "![bonds broken in {r}]({file})\n");
         }
     }
