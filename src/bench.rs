@@ -203,6 +203,9 @@ pub struct StepBench {
     pub searches_per_step: f64,
     /// Face–element clippings per step, over the timed steps.
     pub clippings_per_step: f64,
+    /// Block pairs whose contacts were held per step (the contact refresh), over the timed
+    /// steps.
+    pub held_per_step: f64,
     /// Median wall time of one step (s).
     pub median_step: f64,
     /// Fractions of the time in integration, geometry, broad phase, block contacts, boundary
@@ -222,6 +225,9 @@ impl std::fmt::Display for StepBench {
         )?;
         if self.bonds > 0 {
             write!(f, ", {} bonds {:.1} %", self.bonds, p[5])?;
+        }
+        if self.held_per_step > 0.0 {
+            write!(f, "; {:.1} block pairs held per step", self.held_per_step)?;
         }
         Ok(())
     }
@@ -244,19 +250,21 @@ pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: us
 
 /// Times `steps` steps (after `warmup`) of a saved state (a generated rubble or a checkpoint),
 /// `repeats` times, with water drag off, the indenter as saved and the given contact skin
-/// (`None`: every pair searched in full at every step), its contacts frozen into bonds by
-/// `bonds` if given.
+/// (`None`: every pair searched in full at every step) and contact refresh, its contacts
+/// frozen into bonds by `bonds` if given.
 pub fn saved_state_timing(
     path: &std::path::Path,
     warmup: u64,
     steps: u64,
     repeats: usize,
     contact_skin: Option<f64>,
+    refresh: crate::dynamics::params::ContactRefresh,
     bonds: Option<&crate::contact::bond_set::Freezing>,
 ) -> Result<StepBench, String> {
     let mut w = crate::checkpoint::SavedState::load(path)?.restore()?;
     w.drag = None;
     w.contact_skin = contact_skin;
+    w.numerics.contact_refresh = refresh;
     if let Some(rule) = bonds {
         w.freeze_bonds(rule).map_err(|e| format!("{}: {e}", path.display()))?;
     }
@@ -271,13 +279,14 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
     }
     let mut per_step = Vec::new();
     let before = w.timings;
-    let (mut searches, mut clippings) = (0, 0);
+    let (mut searches, mut clippings, mut held) = (0, 0, 0);
     for _ in 0..repeats {
         let t0 = Instant::now();
         for _ in 0..steps {
             w.step().map_err(|e| unstable(w.step_count, e))?;
             searches += w.stats.pair_searches;
             clippings += w.stats.tested_element_pairs;
+            held += w.stats.held_block_pairs;
         }
         per_step.push(t0.elapsed().as_secs_f64() / steps as f64);
     }
@@ -301,6 +310,7 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
         active_element_pairs: w.stats.active_element_pairs,
         searches_per_step: searches as f64 / (steps as f64 * repeats as f64),
         clippings_per_step: clippings as f64 / (steps as f64 * repeats as f64),
+        held_per_step: held as f64 / (steps as f64 * repeats as f64),
         median_step: median(&mut per_step),
         fractions: parts.map(|p| p / total),
         bonds: w.bonds.as_ref().map_or(0, |b| b.counts().intact),

@@ -58,6 +58,9 @@ pub struct SavedState {
     /// The freeze bonds (absent from the file when there are none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bonds: Option<crate::contact::bond_set::BondSet>,
+    /// The contacts block pairs hold under the contact refresh (absent without it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub held_contacts: Vec<((u32, u32), crate::contact::refresh::HeldPair)>,
     /// Free-form data of the phase that wrote it (e.g. the punch's progress).
     pub phase: serde_json::Value,
 }
@@ -103,6 +106,7 @@ impl SavedState {
             boundary_torque: w.boundary_torque.iter().map(a3).collect(),
             fixed: w.fixed_mask().to_vec(),
             bonds: w.bonds.clone(),
+            held_contacts: w.held_contacts(),
             phase,
         }
     }
@@ -160,6 +164,7 @@ impl SavedState {
         let pf = self.bodies.iter().map(|sb| Vector3::from(sb.pending_force)).collect();
         let pt = self.bodies.iter().map(|sb| Vector3::from(sb.pending_torque)).collect();
         w.restore_pending_forces(pf, pt)?;
+        w.restore_held_contacts(&self.held_contacts)?;
         // Fixing zeroes the state of fixed blocks, which the saved state already has zeroed.
         w.fix_blocks(self.fixed.clone())?;
         Ok(w)

@@ -12,6 +12,7 @@
 //! without bound and breaks it; a stable one stays below, up to the integration error, for
 //! which `ENERGY_SLACK` is allowed.
 
+use crate::dynamics::params::ContactRefresh;
 use crate::dynamics::{Numerics, Physics};
 use crate::geometry::BlockShape;
 use crate::scene::{Boundary, BoundaryKind, IndenterMotion};
@@ -111,12 +112,18 @@ pub fn corners() -> Vec<Corner> {
 
 /// The corner's scene at time step `dt` (refused above the estimate unless `allow_above`).
 pub fn scene(c: &Corner, dt: f64, allow_above: bool) -> Result<World, SetupError> {
+    scene_with(c, dt, allow_above, ContactRefresh::default())
+}
+
+/// [`scene`] with its contacts under the contact refresh `refresh` (method §2.8).
+pub fn scene_with(c: &Corner, dt: f64, allow_above: bool, refresh: ContactRefresh) -> Result<World, SetupError> {
     let numerics = Numerics {
         dt,
         penalty: c.penalty,
         damping: c.damping,
         friction: c.friction,
         allow_dt_above_estimate: allow_above,
+        contact_refresh: refresh,
         ..Numerics::default()
     };
     let shape = BlockShape::cuboid(c.block, 920.0).map_err(|e| SetupError::Invalid(e.to_string()))?;
@@ -178,7 +185,12 @@ pub struct Outcome {
 /// Runs the corner's scene at `dt` (the estimate is not enforced) for its duration, checking
 /// the energy bound every step.
 pub fn run(c: &Corner, dt: f64) -> Result<Outcome, SetupError> {
-    let mut w = scene(c, dt, true)?;
+    run_with(c, dt, ContactRefresh::default())
+}
+
+/// [`run`] with the contact refresh `refresh`.
+pub fn run_with(c: &Corner, dt: f64, refresh: ContactRefresh) -> Result<Outcome, SetupError> {
+    let mut w = scene_with(c, dt, true, refresh)?;
     let k = w
         .boundaries
         .iter()

@@ -1,6 +1,7 @@
 //! The `keelsim` command line: parses arguments, calls the library, reports errors.
 
 use clap::{Parser, Subcommand};
+use keelsim::dynamics::params::ContactRefresh;
 use keelsim::experiment::phase::Control;
 use keelsim::experiment::{self, ExperimentRecord, Plan};
 use keelsim::scenario::{Scenario, DEFAULT_SCENARIO_NAME};
@@ -221,6 +222,10 @@ enum Command {
         /// of `[bonds]` (docs/scenario.md).
         #[arg(long, requires = "state")]
         bonded: bool,
+        /// Also time the saved state with the contact refresh at this tolerance (m, docs/method.md
+        /// §2.8; in (0, 0.001]).
+        #[arg(long, requires = "state", value_parser = refresh_tolerance)]
+        contact_refresh_m: Option<f64>,
     },
 }
 
@@ -295,6 +300,16 @@ where
         Ok(n) if n >= T::from(1) => Ok(n),
         Ok(_) => Err("must be at least 1".into()),
         Err(e) => Err(format!("{s:?} is not a whole number ({e})")),
+    }
+}
+
+/// A contact refresh tolerance (m) in (0, `MAX_CONTACT_REFRESH_M`].
+fn refresh_tolerance(s: &str) -> Result<f64, String> {
+    let max = keelsim::scenario::MAX_CONTACT_REFRESH_M;
+    match s.parse::<f64>() {
+        Ok(x) if x > 0.0 && x <= max => Ok(x),
+        Ok(_) => Err(format!("must be a number in (0, {max}] m")),
+        Err(e) => Err(format!("{s:?} is not a number ({e})")),
     }
 }
 
@@ -628,6 +643,7 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             state,
             full_search,
             bonded,
+            contact_refresh_m,
         } => {
             outln!("keelsim bench on {} threads", rayon::current_num_threads());
             for (name, rate, active) in keelsim::bench::kernel_throughput(kernel_samples) {
@@ -642,19 +658,30 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             }
             if let Some(path) = state {
                 let skin = keelsim::world::DEFAULT_CONTACT_SKIN;
-                let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), None)
+                let exact = ContactRefresh::default();
+                let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), exact, None)
                     .map_err(|e| anyhow::anyhow!(e))?;
                 outln!("saved state {}: {b}", path.display());
                 if full_search {
-                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, None, None)
+                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, None, exact, None)
                         .map_err(|e| anyhow::anyhow!(e))?;
                     outln!("saved state {}, full search: {b}", path.display());
                 }
                 if bonded {
                     let rule = keelsim::contact::bond_set::Freezing::default();
-                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), Some(&rule))
-                        .map_err(|e| anyhow::anyhow!(e))?;
+                    let b =
+                        keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), exact, Some(&rule))
+                            .map_err(|e| anyhow::anyhow!(e))?;
                     outln!("saved state {}, bonded: {b}", path.display());
+                }
+                if let Some(tolerance) = contact_refresh_m {
+                    let refresh = ContactRefresh {
+                        tolerance,
+                        ..ContactRefresh::default()
+                    };
+                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), refresh, None)
+                        .map_err(|e| anyhow::anyhow!(e))?;
+                    outln!("saved state {}, contact refresh {tolerance} m: {b}", path.display());
                 }
             }
             Ok(())

@@ -24,6 +24,7 @@
 use crate::broad_phase::NeighbourList;
 use crate::contact::bond::BondPatch;
 use crate::contact::bond_set::{Bond, BondCounts, BondEnd, BondSet, BondState, BondWrench, Freezing, Pose};
+use crate::contact::refresh::{block_pair_refreshed, HeldPair};
 use crate::contact::{
     block_boundary, block_pair, block_pair_cached, BodyView, BoundaryWrench, ContactLaw, FaceSet, PairCache,
     PairScratch, PairWrench,
@@ -157,6 +158,9 @@ pub struct StepStats {
     pub tested_element_pairs: u64,
     /// Block pairs searched in full (the others were clipped from their contact caches).
     pub pair_searches: u64,
+    /// Block pairs whose contacts were held (the contact refresh); the others were evaluated
+    /// exactly.
+    pub held_block_pairs: u64,
     pub active_element_pairs: u64,
     pub active_boundary_elements: u64,
 }
@@ -651,6 +655,8 @@ impl World {
         let mut caches = std::mem::take(&mut self.pair_caches);
         align_caches(&mut caches, &mut self.cached_pairs, self.neighbours.pairs());
         let skin = self.contact_skin.filter(|_| faces == FaceSet::Boundary);
+        // The contact refresh holds contacts in the pairs' caches, so it needs them.
+        let refresh = Some(self.numerics.contact_refresh).filter(|r| !r.is_exact() && skin.is_some());
         // ω of each block once, not once per pair it is in.
         let mut omega = std::mem::take(&mut self.omega);
         omega.clear();
@@ -663,9 +669,10 @@ impl World {
                     return PairWrench::default();
                 }
                 let (a, b) = (this.view_spinning(i, omega[i]), this.view_spinning(j, omega[j]));
-                match skin {
-                    Some(skin) => block_pair_cached(&law, &a, &b, cache, skin, scratch),
-                    None => block_pair(&law, &a, &b, faces, scratch),
+                match (skin, &refresh) {
+                    (Some(skin), Some(refresh)) => block_pair_refreshed(&law, &a, &b, cache, skin, refresh, scratch),
+                    (Some(skin), None) => block_pair_cached(&law, &a, &b, cache, skin, scratch),
+                    (None, _) => block_pair(&law, &a, &b, faces, scratch),
                 }
             };
             let pairs = this.neighbours.pairs();
@@ -733,6 +740,7 @@ impl World {
         for (w, &(i, j)) in self.pair_results.iter().zip(self.neighbours.pairs()) {
             stats.tested_element_pairs += w.tested_element_pairs as u64;
             stats.pair_searches += w.searched as u64;
+            stats.held_block_pairs += w.held as u64;
             if w.active_element_pairs == 0 {
                 continue;
             }
@@ -985,6 +993,31 @@ impl World {
         }
         self.total_force = force;
         self.total_torque = torque;
+        Ok(())
+    }
+
+    /// The contacts each block pair holds under the contact refresh (method §2.8), by pair;
+    /// empty without it.
+    pub fn held_contacts(&self) -> Vec<((u32, u32), HeldPair)> {
+        let caches = self.cached_pairs.iter().zip(&self.pair_caches);
+        caches
+            .filter_map(|(&p, c)| c.held.as_ref().filter(|h| !h.is_empty()).map(|h| (p, h.clone())))
+            .collect()
+    }
+
+    /// Restores the held contacts of a saved state (see `held_contacts`), so that the next
+    /// step continues bitwise; every other pair is evaluated exactly at its next step.
+    pub fn restore_held_contacts(&mut self, held: &[((u32, u32), HeldPair)]) -> Result<(), String> {
+        align_caches(&mut self.pair_caches, &mut self.cached_pairs, self.neighbours.pairs());
+        for c in &mut self.pair_caches {
+            c.held = None;
+        }
+        for ((i, j), h) in held {
+            let k = self.cached_pairs.binary_search(&(*i, *j)).map_err(|_| {
+                format!("the saved state holds contacts of blocks {i} and {j}, which are not neighbours in it")
+            })?;
+            self.pair_caches[k].held = Some(h.clone());
+        }
         Ok(())
     }
 

@@ -8,41 +8,12 @@ use keelsim::geometry::BlockShape;
 use keelsim::world::{BlockInit, World};
 use nalgebra::{UnitQuaternion, Vector3};
 
-/// Two boxes meeting obliquely, edge first, both spinning; no buoyancy, c = 0, μ = 0.
-fn collision(dt: f64) -> World {
-    let numerics = Numerics {
-        dt,
-        damping: 0.0,
-        friction: 0.0,
-        ..Numerics::default()
-    };
-    let shapes = vec![
-        BlockShape::cuboid([1.1, 0.2, 0.8], 920.0).unwrap(),
-        BlockShape::cuboid([0.6, 0.2, 1.3], 920.0).unwrap(),
-    ];
-    let a = BlockInit {
-        shape: 0,
-        position: Vector3::new(-0.9, 0.05, 0.1),
-        orientation: UnitQuaternion::from_euler_angles(0.3, 0.1, 0.2),
-        velocity: Vector3::new(0.8, 0.0, 0.05),
-        angular_velocity: Vector3::new(0.0, 0.5, 0.3),
-    };
-    let b = BlockInit {
-        shape: 1,
-        position: Vector3::new(0.3, -0.05, -0.1),
-        orientation: UnitQuaternion::from_euler_angles(-0.2, 0.6, 0.0),
-        velocity: Vector3::new(-0.3, 0.02, 0.0),
-        angular_velocity: Vector3::new(0.4, 0.0, -0.2),
-    };
-    World::new(shapes, &[a, b], vec![], no_buoyancy(), numerics).unwrap()
-}
-
 #[test]
 fn undamped_collision_conserves_momentum_and_energy() {
     let duration = 1.2; // contact starts after ~0.4 s and is over well before 1.2 s
     let mut energy_errors = Vec::new();
     for dt in [4e-4, 2e-4, 1e-4] {
-        let mut w = collision(dt);
+        let mut w = collision(Numerics { dt, ..undamped() }, 1.0);
         let (p0, l0, e0) = (w.linear_momentum(), w.angular_momentum(), w.kinetic_energy());
         let mut touched = false;
         let steps = (duration / dt).round() as u64;

@@ -6,7 +6,8 @@
 //! rubble, so a new evaluation is held to 1e-9 on the force and 1e-8 on the torques, relative
 //! to the pair's force |F| and torque scale |F| r (r the larger bounding radius).
 
-use keelsim::checkpoint::SavedState;
+mod common;
+use common::saved_world;
 use keelsim::contact::reference::{Reference, ReferenceScratch};
 use keelsim::contact::{block_pair, block_pair_with, FaceSet, PairScratch, PairWrench};
 use nalgebra::Vector3;
@@ -14,12 +15,7 @@ use nalgebra::Vector3;
 /// The largest relative differences (force, torques) of the kernel against the reference
 /// over every candidate pair of the saved state at `path`, and the number of touching pairs.
 fn compare_state(path: &str) -> (f64, f64, usize) {
-    let root = env!("CARGO_MANIFEST_DIR");
-    let mut w = SavedState::load(&std::path::Path::new(root).join(path))
-        .unwrap()
-        .restore()
-        .unwrap();
-    w.refresh_geometry();
+    let w = saved_world(path);
     let law = w.contact_law();
     let (mut scratch, mut reference) = (PairScratch::default(), ReferenceScratch::default());
     let (mut worst_f, mut worst_t, mut touching) = (0.0f64, 0.0f64, 0);

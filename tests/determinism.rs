@@ -32,10 +32,16 @@ tilt_deg = 0.2
 seed = 5
 "#;
 
-fn run_with_threads(threads: usize, parallelism: Parallelism, dir: &Path) -> Vec<u8> {
+/// The dense scene with its contacts held under the contact refresh (method §2.8), at a
+/// tolerance (1 mm) at which most pair steps in contact are held after the first 200.
+fn dense_refreshed() -> String {
+    DENSE.replace("[numerics]\n", "[numerics]\ncontact_refresh_m = 1e-3\n")
+}
+
+fn run_with_threads(text: &str, threads: usize, parallelism: Parallelism, dir: &Path) -> Vec<u8> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
-        let sc = Scenario::parse(DENSE, "dense").unwrap();
+        let sc = Scenario::parse(text, "dense").unwrap();
         let (mut world, settings) = sc.build("dense").unwrap();
         world.parallelism = parallelism;
         keelsim::run::run(&mut world, &settings, dir, None).unwrap();
@@ -56,14 +62,14 @@ fn run_with_threads(threads: usize, parallelism: Parallelism, dir: &Path) -> Vec
     std::fs::read(dir.join("blocks.csv")).unwrap()
 }
 
-#[test]
-fn dense_run_is_bitwise_identical_on_one_and_two_threads() {
+/// The records on 1 and 2 threads through the pool, and on the calling thread's path.
+fn records_on_each_path(text: &str, name: &str) {
     // The pool's path is forced for the 1- and 2-thread runs (whatever the scene's size), and
     // the calling thread's path is compared with them.
-    let base = std::env::temp_dir().join(format!("keelsim_determinism_{}", std::process::id()));
-    let one = run_with_threads(1, Parallelism::ALWAYS, &base.join("t1"));
-    let two = run_with_threads(2, Parallelism::ALWAYS, &base.join("t2"));
-    let serial = run_with_threads(2, Parallelism::NEVER, &base.join("serial"));
+    let base = std::env::temp_dir().join(format!("keelsim_determinism_{name}_{}", std::process::id()));
+    let one = run_with_threads(text, 1, Parallelism::ALWAYS, &base.join("t1"));
+    let two = run_with_threads(text, 2, Parallelism::ALWAYS, &base.join("t2"));
+    let serial = run_with_threads(text, 2, Parallelism::NEVER, &base.join("serial"));
     assert!(one.len() > 10_000);
     assert!(one == two, "blocks.csv differs between 1 and 2 threads");
     assert!(
@@ -74,9 +80,19 @@ fn dense_run_is_bitwise_identical_on_one_and_two_threads() {
 }
 
 #[test]
-fn a_saved_and_reloaded_state_continues_bitwise() {
+fn dense_run_is_bitwise_identical_on_one_and_two_threads() {
+    records_on_each_path(DENSE, "exact");
+}
+
+#[test]
+fn dense_run_with_held_contacts_is_bitwise_identical_on_one_and_two_threads() {
+    records_on_each_path(&dense_refreshed(), "held");
+}
+
+/// Steps the scene 300 steps, saves and reloads it, and steps both 300 more.
+fn saved_and_reloaded(text: &str) {
     use keelsim::checkpoint::SavedState;
-    let sc = Scenario::parse(DENSE, "dense").unwrap();
+    let sc = Scenario::parse(text, "dense").unwrap();
     let (mut straight, _) = sc.build("dense").unwrap();
     straight.drag = Some(keelsim::scene::drag::WaterDrag {
         coefficient: 1.0,
@@ -84,10 +100,17 @@ fn a_saved_and_reloaded_state_continues_bitwise() {
     });
     let (mut first, _) = sc.build("dense").unwrap();
     first.drag = straight.drag;
+    let mut held = 0;
     for _ in 0..300 {
         straight.step().unwrap();
         first.step().unwrap();
+        held += first.stats.held_block_pairs;
     }
+    assert_eq!(
+        held > 0,
+        !first.numerics.contact_refresh.is_exact(),
+        "{held} pair steps held"
+    );
     let path = std::env::temp_dir().join(format!("keelsim_state_{}.json", std::process::id()));
     SavedState::capture(&first, "checkpoint", serde_json::Value::Null)
         .save(&path)
@@ -111,6 +134,16 @@ fn a_saved_and_reloaded_state_continues_bitwise() {
     }
     assert_eq!(straight.boundary_force, resumed.boundary_force);
     let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn a_saved_and_reloaded_state_continues_bitwise() {
+    saved_and_reloaded(DENSE);
+}
+
+#[test]
+fn a_saved_state_with_held_contacts_continues_bitwise() {
+    saved_and_reloaded(&dense_refreshed());
 }
 
 #[test]

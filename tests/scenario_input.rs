@@ -64,6 +64,26 @@ fn bad_values_name_file_key_value_and_range() {
             .replace("dt_s = 1e-4", "dt_s = 1e-4\nfriction = 3.0"),
     );
     assert!(e.contains("numerics.friction") && e.contains("[0, 2]"), "{e}");
+    for (line, key, allowed) in [
+        (
+            "contact_refresh_m = -0.0001",
+            "numerics.contact_refresh_m",
+            "[0, 0.001] m",
+        ),
+        ("contact_refresh_m = 0.02", "numerics.contact_refresh_m", "[0, 0.001] m"),
+        (
+            "contact_refresh_max_steps = 0",
+            "numerics.contact_refresh_max_steps",
+            "[1, 1000]",
+        ),
+    ] {
+        let e = build_err(&GOOD.replace("dt_s = 1e-4", &format!("dt_s = 1e-4\n{line}")));
+        let value = line.split(" = ").nth(1).unwrap();
+        assert!(
+            e.contains(key) && e.contains(allowed) && e.contains(value),
+            "{line}: {e}"
+        );
+    }
     let quick = include_str!("../scenarios/quick.toml");
     let e = build_err(&quick.replace("release_fraction = 0.25", "release_fraction = 0.25\nrelease_tries = 0"));
     assert!(e.contains("rubble.release_tries") && e.contains("1 … 1 000 000"), "{e}");

@@ -2,7 +2,8 @@
 //! largest step the critical estimate allows keeps the energy bound and stays finite, a step
 //! just above the estimate is refused, and the bound does catch an unstable run.
 
-use keelsim::extremes::{corners, estimate, run, scene};
+use keelsim::dynamics::params::ContactRefresh;
+use keelsim::extremes::{corners, estimate, run, run_with, scene};
 use keelsim::world::SetupError;
 
 #[test]
@@ -20,6 +21,28 @@ fn the_largest_step_the_estimate_allows_is_stable_at_every_corner() {
             "{}: {o:?}",
             c.name
         );
+    }
+}
+
+/// Held contacts (method §2.8) feed no energy in: at every corner, at the largest step the
+/// estimate allows, the run keeps the energy bound with the tolerance at 0.1 mm and at the
+/// largest accepted (1 mm).
+#[test]
+fn held_contacts_keep_the_energy_bound_at_every_corner() {
+    for tolerance in [1e-4, keelsim::scenario::MAX_CONTACT_REFRESH_M] {
+        let refresh = ContactRefresh {
+            tolerance,
+            ..ContactRefresh::default()
+        };
+        for c in corners() {
+            let dt = 0.999 * estimate(&c);
+            let o = run_with(&c, dt, refresh).unwrap();
+            assert!(
+                o.stable,
+                "{} at Δt = {dt:e} s, tolerance {tolerance:e} m: {:?}",
+                c.name, o.failure
+            );
+        }
     }
 }
 

@@ -34,9 +34,11 @@ pub mod law;
 pub mod pair;
 pub mod potential;
 pub mod reference;
+pub mod refresh;
 
 pub use boundary::{block_boundary, BoundaryWrench};
 pub use law::{damping_and_friction, ContactLaw};
 pub use pair::{
-    block_pair, block_pair_cached, block_pair_with, BodyView, FaceKernel, FaceSet, PairCache, PairScratch, PairWrench,
+    block_pair, block_pair_cached, block_pair_cached_with, block_pair_with, BodyView, ElementContact, FaceKernel,
+    FaceSet, PairCache, PairScratch, PairWrench,
 };

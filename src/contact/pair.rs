@@ -2,6 +2,8 @@
 //! method §2.3 evaluated, and the contact law applied per element pair (method §2.4).
 
 use super::law::{damping_and_friction, ContactLaw};
+#[cfg(doc)]
+use super::potential::ExactWithGradient;
 use super::potential::{Exact, KernelScratch, RoleSum};
 use crate::geometry::clip::{Polygon, PolygonIntegrals, PositionPolygon};
 use crate::geometry::tetra::FACE_VERTICES;
@@ -54,6 +56,9 @@ pub struct PairWrench {
     /// Whether every face of the pair was searched: [`block_pair`] once the blocks' boxes
     /// meet, [`block_pair_cached`] when its cache was stale.
     pub searched: bool,
+    /// Whether the wrench comes from the pair's held contacts (the contact refresh) rather
+    /// than an exact evaluation.
+    pub held: bool,
 }
 
 /// Reused per-thread buffers: the vertices of each block in the other's frame, and the
@@ -63,6 +68,8 @@ pub struct PairWrench {
 pub struct PairScratch {
     buffers: RoleBuffers,
     kernel: KernelScratch,
+    /// The element contacts of an exact evaluation under the contact refresh.
+    pub(crate) contacts: Vec<ElementContact>,
 }
 
 /// The buffers of [`PairScratch`] that do not depend on the kernel.
@@ -71,6 +78,9 @@ struct RoleBuffers {
     b_in_a: Vec<Point3<f64>>,
     role1: Vec<RoleSum>,
     role2: Vec<RoleSum>,
+    /// Σ n ⊗ ∫∇φ dΓ of each role's element pairs, filled only by a kernel with gradients.
+    stiff1: Vec<Matrix3<f64>>,
+    stiff2: Vec<Matrix3<f64>>,
     touched: Vec<u32>,
     faces_buf: [PositionPolygon; 2],
 }
@@ -82,6 +92,8 @@ impl Default for RoleBuffers {
             b_in_a: Vec::new(),
             role1: Vec::new(),
             role2: Vec::new(),
+            stiff1: Vec::new(),
+            stiff2: Vec::new(),
             touched: Vec::new(),
             faces_buf: [PositionPolygon::empty(); 2],
         }
@@ -243,16 +255,19 @@ fn face_candidate(
 pub trait FaceKernel {
     /// Polygons reused from face to face.
     type Scratch: Default;
+    /// Whether `emit` is given ∫ ∇φ dΓ of each polygon (otherwise zero).
+    const GRADIENT: bool = false;
 
-    /// Calls `emit(element, integrals)` for each target element holding part of face `tri`
-    /// (target frame, outward unit normal `n`) and returns the face–element clippings done.
+    /// Calls `emit(element, integrals, ∫ ∇φ dΓ)` for each target element holding part of
+    /// face `tri` (target frame, outward unit normal `n`) and returns the face–element
+    /// clippings done.
     fn face_in_block(
         tri: &[Point3<f64>; 3],
         n: &Vector3<f64>,
         target: &BlockShape,
         c: &FaceCandidate,
         scratch: &mut Self::Scratch,
-        emit: &mut impl FnMut(usize, &PolygonIntegrals),
+        emit: &mut impl FnMut(usize, &PolygonIntegrals, &Vector3<f64>),
     ) -> u32;
 }
 
@@ -316,7 +331,7 @@ pub(crate) fn over_elements(
 
 /// Integrates every candidate contactor face whose box meets the target block's box with
 /// kernel `K`, and adds the integrals to the element pair's slot `slot(contactor element,
-/// target element)`.
+/// target element)`; with a kernel that gives gradients, also n ⊗ ∫∇φ dΓ to `stiff`.
 #[allow(clippy::too_many_arguments)]
 fn role_integrals<K: FaceKernel>(
     contactor: &BlockShape,
@@ -326,6 +341,7 @@ fn role_integrals<K: FaceKernel>(
     verts: &[Point3<f64>],
     rot: &Matrix3<f64>,
     sums: &mut [RoleSum],
+    stiff: &mut [Matrix3<f64>],
     touched: &mut Vec<u32>,
     slot: impl Fn(usize, usize) -> usize,
     other: &[RoleSum],
@@ -338,12 +354,15 @@ fn role_integrals<K: FaceKernel>(
         if !overlaps(&lo, &hi, &target.aabb_min, &target.aabb_max) {
             continue;
         }
-        tested += K::face_in_block(&tri, &n, target, &c, kernel, &mut |et, ig| {
+        tested += K::face_in_block(&tri, &n, target, &c, kernel, &mut |et, ig, grad| {
             let sl = slot(e, et);
             if sums[sl].is_empty() && other[sl].is_empty() {
                 touched.push(sl as u32);
             }
             sums[sl].add_triangle(ig, &n);
+            if K::GRADIENT {
+                stiff[sl] += n * grad.transpose();
+            }
         });
     }
     tested
@@ -362,6 +381,8 @@ pub struct PairCache {
     skin: f64,
     /// Role 1 (A's faces in B) and role 2 (B's faces in A).
     roles: [Vec<FaceCandidate>; 2],
+    /// The pair's contacts held under the contact refresh (`None` without it).
+    pub(crate) held: Option<super::refresh::HeldPair>,
 }
 
 impl PairCache {
@@ -394,7 +415,7 @@ pub fn block_pair(
     faces: FaceSet,
     scratch: &mut PairScratch,
 ) -> PairWrench {
-    let PairScratch { buffers, kernel } = scratch;
+    let PairScratch { buffers, kernel, .. } = scratch;
     pair_with::<Exact>(law, a, b, faces, buffers, kernel)
 }
 
@@ -434,6 +455,7 @@ fn pair_with<K: FaceKernel>(
         (every(a.shape), every(b.shape)),
         scratch,
         kernel,
+        &mut |_| {},
     );
     PairWrench { searched: true, ..out }
 }
@@ -450,9 +472,25 @@ pub fn block_pair_cached(
     skin: f64,
     scratch: &mut PairScratch,
 ) -> PairWrench {
+    block_pair_cached_with::<Exact>(law, a, b, cache, skin, scratch, &mut |_| {})
+}
+
+/// [`block_pair_cached`] with the faces integrated by kernel `K`; a kernel with gradients
+/// ([`ExactWithGradient`]) also gives each contacting element pair's [`ElementContact`] to
+/// `record`, with the wrench bitwise the same.
+pub fn block_pair_cached_with<K: FaceKernel<Scratch = KernelScratch>>(
+    law: &ContactLaw,
+    a: &BodyView,
+    b: &BodyView,
+    cache: &mut PairCache,
+    skin: f64,
+    scratch: &mut PairScratch,
+    record: &mut impl FnMut(ElementContact),
+) -> PairWrench {
     let PairScratch {
         buffers: scratch,
         kernel,
+        ..
     } = scratch;
     let frames = Frames::new(a, b);
     let (ra, rb) = (a.shape.bounding_radius, b.shape.bounding_radius);
@@ -468,7 +506,17 @@ pub fn block_pair_cached(
     let out = if frames.boxes_meet(a.shape, b.shape, scratch, 0.0) {
         let [role1, role2] = &cache.roles;
         let candidates = (role1.iter().copied(), role2.iter().copied());
-        evaluate::<Exact>(law, a, b, &frames, FaceSet::Boundary, candidates, scratch, kernel)
+        evaluate::<K>(
+            law,
+            a,
+            b,
+            &frames,
+            FaceSet::Boundary,
+            candidates,
+            scratch,
+            kernel,
+            record,
+        )
     } else {
         PairWrench::default()
     };
@@ -549,8 +597,26 @@ impl Frames {
     }
 }
 
+/// One element pair's potential contact at an exact evaluation (world frame): what the
+/// contact refresh (method §2.8) holds between evaluations.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ElementContact {
+    /// The potential force f_φ on A (N).
+    pub force: Vector3<f64>,
+    /// The contact point x_c − c_A (m).
+    pub r_a: Vector3<f64>,
+    /// The potential torque on A about c_A less r_a × f_φ (N m): the couple of the
+    /// distributed potential force about x_c (−couple acts on B).
+    pub couple: Vector3<f64>,
+    /// The clipped area Γ_o of both roles (m²).
+    pub area: f64,
+    /// ∂f_φ/∂u (N/m): how f_φ changes when A is moved by u relative to B.
+    pub stiffness: Matrix3<f64>,
+}
+
 /// Both roles' integrals over the given candidate faces, then the contact law per element
-/// pair (the vertices already placed in `scratch`).
+/// pair (the vertices already placed in `scratch`); with a kernel that gives gradients,
+/// `record` receives each element pair's [`ElementContact`].
 #[allow(clippy::too_many_arguments)]
 fn evaluate<K: FaceKernel>(
     law: &ContactLaw,
@@ -561,6 +627,7 @@ fn evaluate<K: FaceKernel>(
     (cand_a, cand_b): (impl Iterator<Item = FaceCandidate>, impl Iterator<Item = FaceCandidate>),
     scratch: &mut RoleBuffers,
     kernel: &mut K::Scratch,
+    record: &mut impl FnMut(ElementContact),
 ) -> PairWrench {
     let (sa, sb) = (a.shape, b.shape);
     let d_ab = a.position - b.position;
@@ -570,12 +637,18 @@ fn evaluate<K: FaceKernel>(
         b_in_a,
         role1,
         role2,
+        stiff1,
+        stiff2,
         touched,
         ..
     } = scratch;
     if role1.len() < na * nb {
         role1.resize(na * nb, RoleSum::default());
         role2.resize(na * nb, RoleSum::default());
+    }
+    if K::GRADIENT && stiff1.len() < na * nb {
+        stiff1.resize(na * nb, Matrix3::zeros());
+        stiff2.resize(na * nb, Matrix3::zeros());
     }
     touched.clear();
     // Role 1: A's faces in B's elements (B's frame). Role 2: B's faces in A's elements (A's frame).
@@ -588,6 +661,7 @@ fn evaluate<K: FaceKernel>(
         a_in_b,
         &frames.rab,
         role1,
+        stiff1,
         touched,
         |ea, eb| ea * nb + eb,
         role2,
@@ -601,6 +675,7 @@ fn evaluate<K: FaceKernel>(
         b_in_a,
         &frames.rba,
         role2,
+        stiff2,
         touched,
         |eb, ea| ea * nb + eb,
         role1,
@@ -619,14 +694,35 @@ fn evaluate<K: FaceKernel>(
         let m2 = a.rotation * r2.phi_x_cross_n * (-s); // about c_A
         let f_phi = f1 - f2;
         let weight = r1.phi + r2.phi;
+        let stiffness = if K::GRADIENT {
+            // Moving A by u moves A's faces by u in β and B's faces by −u in α; φ vanishes on
+            // every element face, so only the integrand changes: ∂f_1/∂u = −s Σ n_α ⊗ ∫∇φ_β
+            // and ∂(−f_2)/∂u = −s Σ n_β ⊗ ∫∇φ_α.
+            let (k1, k2) = (
+                std::mem::take(&mut stiff1[sl as usize]),
+                std::mem::take(&mut stiff2[sl as usize]),
+            );
+            (b.rotation * k1 * b.rotation.transpose() + a.rotation * k2 * a.rotation.transpose()) * (-s)
+        } else {
+            Matrix3::zeros()
+        };
         if !(weight > 0.0) {
             continue;
         }
         // x_c − c_A, from role 1 (relative to c_B) and role 2 (relative to c_A).
         let r_a = (b.rotation * r1.phi_x - d_ab * r1.phi + a.rotation * r2.phi_x) / weight;
         let r_b = r_a + d_ab;
-        let v_rel = a.velocity_at(&r_a) - b.velocity_at(&r_b);
         let area = r1.area + r2.area;
+        if K::GRADIENT {
+            record(ElementContact {
+                force: f_phi,
+                r_a,
+                couple: m1 - d_ab.cross(&f1) - m2 - r_a.cross(&f_phi),
+                area,
+                stiffness,
+            });
+        }
+        let v_rel = a.velocity_at(&r_a) - b.velocity_at(&r_b);
         let Some(extra) = damping_and_friction(law, &f_phi, area, &v_rel) else {
             continue;
         };

@@ -20,6 +20,7 @@ use super::pair::{cut_to_block, over_elements, polygon_bounds, FaceCandidate, Fa
 use crate::geometry::clip::{Polygon, PolygonIntegrals};
 use crate::geometry::{BlockShape, Tetra};
 use nalgebra::{Point3, Vector3};
+use std::cell::Cell;
 
 /// A contactor face in the target's frame with its affine coordinates (u, v).
 #[derive(Clone, Copy, Debug)]
@@ -92,12 +93,20 @@ impl Default for KernelScratch {
     }
 }
 
-/// The kernel every run uses.
+/// The exact kernel; with `GRAD` it also gives ∫ ∇φ dΓ of each polygon, with the integrals
+/// bitwise the same, for the contact refresh's linearisation (method §2.8).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Exact;
+pub struct ExactKernel<const GRAD: bool>;
 
-impl FaceKernel for Exact {
+/// The kernel every run uses.
+pub type Exact = ExactKernel<false>;
+
+/// [`Exact`] with the gradients.
+pub type ExactWithGradient = ExactKernel<true>;
+
+impl<const GRAD: bool> FaceKernel for ExactKernel<GRAD> {
     type Scratch = KernelScratch;
+    const GRADIENT: bool = GRAD;
 
     /// The part of face `tri` inside the target block's face planes that `c` visits, then
     /// [`polygon_in_tetra`] on each element `c` visits whose box meets that part.
@@ -108,19 +117,33 @@ impl FaceKernel for Exact {
         target: &BlockShape,
         c: &FaceCandidate,
         scratch: &mut KernelScratch,
-        emit: &mut impl FnMut(usize, &PolygonIntegrals),
+        emit: &mut impl FnMut(usize, &PolygonIntegrals, &Vector3<f64>),
     ) -> u32 {
-        let frame = FaceFrame::new(tri);
-        let KernelScratch { faces, element, sliver } = scratch;
-        let start = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
-        let Some(poly) = cut_to_block(tri, target, c, faces, start, |_, d, v| linear_on_face(d, v[0], v[1])) else {
-            return 0;
-        };
-        let bounds = polygon_bounds(poly.verts[..poly.len].iter().map(|v| frame.position(v[0], v[1])));
-        over_elements(target, c, bounds, emit, |tet| {
-            polygon_in_tetra(poly, &frame, tet, element, sliver)
-        })
+        face_in_block::<GRAD>(tri, target, c, scratch, emit)
     }
+}
+
+/// [`ExactKernel`]'s faces: the gradient is computed when `GRAD`, zero otherwise.
+#[inline]
+fn face_in_block<const GRAD: bool>(
+    tri: &[Point3<f64>; 3],
+    target: &BlockShape,
+    c: &FaceCandidate,
+    scratch: &mut KernelScratch,
+    emit: &mut impl FnMut(usize, &PolygonIntegrals, &Vector3<f64>),
+) -> u32 {
+    let frame = FaceFrame::new(tri);
+    let KernelScratch { faces, element, sliver } = scratch;
+    let start = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+    let Some(poly) = cut_to_block(tri, target, c, faces, start, |_, d, v| linear_on_face(d, v[0], v[1])) else {
+        return 0;
+    };
+    let bounds = polygon_bounds(poly.verts[..poly.len].iter().map(|v| frame.position(v[0], v[1])));
+    // The gradient of the last clipping, read by `emit` (set only when GRAD).
+    let grad = Cell::new(Vector3::zeros());
+    over_elements(target, c, bounds, &mut |et, ig| emit(et, ig, &grad.get()), |tet| {
+        clip_in_tetra::<GRAD>(poly, &frame, tet, element, sliver, &grad)
+    })
 }
 
 /// ∫ f, ∫ f u, ∫ f v and ∫ 1 over a region of the (u, v) plane (units of du dv).
@@ -233,6 +256,22 @@ pub fn polygon_in_tetra(
     element: &mut [ElementPolygon; 2],
     sliver: &mut [ElementPolygon; 2],
 ) -> PolygonIntegrals {
+    clip_in_tetra::<false>(poly, face, target, element, sliver, &Cell::new(Vector3::zeros()))
+}
+
+/// [`polygon_in_tetra`] and, when `GRAD`, ∫ ∇φ_T dΓ over the same part into `gradient`
+/// (target frame; untouched otherwise). φ = 4 λ_k on the region where λ_k is the smallest, so the integral is
+/// 4 Σ_k A_k ∇λ_k over those regions; with the polygon's area A under λ_c and the slivers'
+/// areas A_k it is 4 (A ∇λ_c + Σ A_k (∇λ_k − ∇λ_c)).
+#[inline]
+fn clip_in_tetra<const GRAD: bool>(
+    poly: &FacePolygon,
+    face: &FaceFrame,
+    target: &Tetra,
+    element: &mut [ElementPolygon; 2],
+    sliver: &mut [ElementPolygon; 2],
+    gradient: &Cell<Vector3<f64>>,
+) -> PolygonIntegrals {
     let corner = face.corners.map(|x| target.lambdas(&x));
     let (buf_a, buf_b) = element.split_at_mut(1);
     let (mut lam, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
@@ -250,13 +289,13 @@ pub fn polygon_in_tetra(
     }
     for m in 0..4 {
         if stats.hi[m] <= 0.0 {
-            return PolygonIntegrals::default(); // wholly outside face m
+            return Default::default(); // wholly outside face m
         }
         if stats.lo[m] < 0.0 {
             lam.clip_into(tmp, |v| v[2 + m]);
             std::mem::swap(&mut lam, &mut tmp);
             if lam.is_empty() {
-                return PolygonIntegrals::default();
+                return Default::default();
             }
             stats = lambda_stats(lam);
         }
@@ -268,6 +307,11 @@ pub fn polygon_in_tetra(
         c = if mean[m] < mean[c] { m } else { c };
     }
     let mut ig = integrate_uv(lam, |v| v[2 + c], true);
+    let grad_row = |m: usize| {
+        let r = &target.lambda_rows[m];
+        Vector3::new(r[0], r[1], r[2])
+    };
+    let mut grad = if GRAD { grad_row(c) * ig.area } else { Vector3::zeros() };
     // min over the vertices of λ_k − λ_c, for every k at once.
     let mut below = [f64::INFINITY; 4];
     for v in &lam.verts[..lam.len] {
@@ -296,10 +340,16 @@ pub fn polygon_in_tetra(
         if s.is_empty() {
             continue;
         }
-        let d = integrate_uv(s, |v| v[2 + k] - v[2 + c], false);
+        let d = integrate_uv(s, |v| v[2 + k] - v[2 + c], GRAD);
+        if GRAD {
+            grad += (grad_row(k) - grad_row(c)) * d.area;
+        }
         ig.f += d.f;
         ig.fu += d.fu;
         ig.fv += d.fv;
+    }
+    if GRAD {
+        gradient.set(grad * (4.0 * face.jacobian));
     }
     face.integrals_in_target(&ig, 4.0)
 }

@@ -25,7 +25,7 @@ impl FaceKernel for Reference {
         target: &BlockShape,
         c: &FaceCandidate,
         scratch: &mut ReferenceScratch,
-        emit: &mut impl FnMut(usize, &PolygonIntegrals),
+        emit: &mut impl FnMut(usize, &PolygonIntegrals, &Vector3<f64>),
     ) -> u32 {
         let ReferenceScratch { faces, tetra } = scratch;
         let start = tri.map(|x| x.coords.into());
@@ -35,7 +35,10 @@ impl FaceKernel for Reference {
             return 0;
         };
         let bounds = polygon_bounds(poly.verts[..poly.len].iter().map(|v| Point3::new(v[0], v[1], v[2])));
-        over_elements(target, c, bounds, emit, |tet| polygon_in_tetra(poly, n, tet, tetra))
+        let zero = Vector3::zeros();
+        over_elements(target, c, bounds, &mut |et, ig| emit(et, ig, &zero), |tet| {
+            polygon_in_tetra(poly, n, tet, tetra)
+        })
     }
 }
 

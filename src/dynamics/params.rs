@@ -51,6 +51,37 @@ pub struct Numerics {
     /// run has gone unstable. Default 20 m/s: buoyancy alone accelerates a block at
     /// (ρ_w − ρ_i)/ρ_i g ≈ 0.96 m/s², which gives ~6 m/s after a 20 m rise without drag.
     pub max_speed: f64,
+    /// The contact refresh (method §2.8). Default: off, every pair evaluated exactly at
+    /// every step.
+    #[serde(default, skip_serializing_if = "ContactRefresh::is_exact")]
+    pub contact_refresh: ContactRefresh,
+}
+
+/// The contact refresh (method §2.8): a block pair's potential contact forces are held and
+/// updated to first order from its relative motion until some point of either block may
+/// have moved by `tolerance` relative to the other, or for at most `max_steps` steps.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactRefresh {
+    /// ε (m); 0 evaluates every pair exactly at every step (the default).
+    pub tolerance: f64,
+    /// The most consecutive steps a pair's contacts are held (≥ 1). Default 20.
+    pub max_steps: u32,
+}
+
+impl Default for ContactRefresh {
+    fn default() -> Self {
+        ContactRefresh {
+            tolerance: 0.0,
+            max_steps: 20,
+        }
+    }
+}
+
+impl ContactRefresh {
+    /// Whether every pair is evaluated exactly at every step.
+    pub fn is_exact(&self) -> bool {
+        !(self.tolerance > 0.0)
+    }
 }
 
 impl Default for Numerics {
@@ -66,6 +97,7 @@ impl Default for Numerics {
             neighbour_margin: 0.05,
             allow_dt_above_estimate: false,
             max_speed: 20.0,
+            contact_refresh: ContactRefresh::default(),
         }
     }
 }

@@ -230,6 +230,8 @@ pub struct NumericsSpec {
     pub neighbour_margin_m: Option<f64>,
     pub allow_dt_above_estimate: Option<bool>,
     pub max_speed_m_s: Option<f64>,
+    pub contact_refresh_m: Option<f64>,
+    pub contact_refresh_max_steps: Option<u32>,
 }
 
 /// A square pool of side `side_m` centred on the y axis: four frictionless walls.

@@ -4,6 +4,7 @@
 //! allowed. Every key carries its unit in its name; every default is the one documented in
 //! `dynamics::params`.
 
+use crate::dynamics::params::ContactRefresh;
 use crate::dynamics::stability::damped_leapfrog_limit;
 use crate::dynamics::{Numerics, Physics};
 use crate::geometry::BlockShape;
@@ -86,6 +87,11 @@ pub fn cost_note(blocks: usize, dt: f64) -> String {
 /// of the reference's 0.2 m thickness. Shallower overlaps are pushed apart without harm, as
 /// in scenarios/raft_demo.toml, whose tilted lattice starts with overlaps of 1–2 cm.
 pub const START_OVERLAP_TOLERANCE_M: f64 = 0.02;
+
+/// The largest `numerics.contact_refresh_m` accepted (m): 1 mm. Every corner of the stability
+/// scenes (`keelsim::extremes`) keeps its energy bound at 1 mm; at 10 mm the reference corner
+/// gained 5 % more kinetic energy than its loads put in.
+pub const MAX_CONTACT_REFRESH_M: f64 = 1e-3;
 
 /// A warning about explicit box blocks that start where they cannot be at rest: two boxes
 /// overlapping by more than `START_OVERLAP_TOLERANCE_M` (the penalty then throws them apart),
@@ -265,6 +271,23 @@ impl Scenario {
         if !(8..=1000).contains(&sides) {
             return Err(c.err("numerics.polygon_sides", sides, "must be an integer in [8, 1000]"));
         }
+        let dr = d.contact_refresh;
+        let tolerance = n.contact_refresh_m.unwrap_or(dr.tolerance);
+        if !(tolerance.is_finite() && (0.0..=MAX_CONTACT_REFRESH_M).contains(&tolerance)) {
+            return Err(c.err(
+                "numerics.contact_refresh_m",
+                tolerance,
+                &format!("must be a number in [0, {MAX_CONTACT_REFRESH_M}] m (0: every contact evaluated exactly at every step)"),
+            ));
+        }
+        let max_steps = n.contact_refresh_max_steps.unwrap_or(dr.max_steps);
+        if !(1..=1000).contains(&max_steps) {
+            return Err(c.err(
+                "numerics.contact_refresh_max_steps",
+                max_steps,
+                "must be an integer in [1, 1000]",
+            ));
+        }
         Ok(Numerics {
             dt: c.positive("numerics.dt_s", n.dt_s.unwrap_or(d.dt))?,
             penalty: c.positive("numerics.penalty_n_m2", n.penalty_n_m2.unwrap_or(d.penalty))?,
@@ -285,6 +308,7 @@ impl Scenario {
             )?,
             allow_dt_above_estimate: n.allow_dt_above_estimate.unwrap_or(d.allow_dt_above_estimate),
             max_speed: c.positive("numerics.max_speed_m_s", n.max_speed_m_s.unwrap_or(d.max_speed))?,
+            contact_refresh: ContactRefresh { tolerance, max_steps },
         })
     }
 

@@ -58,3 +58,49 @@ pub const TINY: &str = include_str!("../data/tiny.toml");
 
 /// 16 blocks in a 3 m pool under a 0.8 m indenter; punched 30 mm.
 pub const TINY_SWEEP: &str = include_str!("../data/tiny_sweep.toml");
+
+/// c = 0, μ = 0, the other numerics at their defaults.
+pub fn undamped() -> Numerics {
+    Numerics {
+        damping: 0.0,
+        friction: 0.0,
+        ..Numerics::default()
+    }
+}
+
+/// Two boxes meeting obliquely, edge first, both spinning, at `speed` times the speeds of
+/// the conservation test; no buoyancy. At `speed` 1 contact starts after ~0.4 s and is over
+/// well before 1.2 s (both times scale as 1/`speed`).
+pub fn collision(numerics: Numerics, speed: f64) -> World {
+    let shapes = vec![
+        BlockShape::cuboid([1.1, 0.2, 0.8], 920.0).unwrap(),
+        BlockShape::cuboid([0.6, 0.2, 1.3], 920.0).unwrap(),
+    ];
+    let a = BlockInit {
+        shape: 0,
+        position: Vector3::new(-0.9, 0.05, 0.1),
+        orientation: UnitQuaternion::from_euler_angles(0.3, 0.1, 0.2),
+        velocity: Vector3::new(0.8, 0.0, 0.05) * speed,
+        angular_velocity: Vector3::new(0.0, 0.5, 0.3) * speed,
+    };
+    let b = BlockInit {
+        shape: 1,
+        position: Vector3::new(0.3, -0.05, -0.1),
+        orientation: UnitQuaternion::from_euler_angles(-0.2, 0.6, 0.0),
+        velocity: Vector3::new(-0.3, 0.02, 0.0) * speed,
+        angular_velocity: Vector3::new(0.4, 0.0, -0.2) * speed,
+    };
+    World::new(shapes, &[a, b], vec![], no_buoyancy(), numerics).unwrap()
+}
+
+/// The world of a committed saved state (path from the repository's root), its neighbour
+/// list built.
+pub fn saved_world(path: &str) -> World {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut w = keelsim::checkpoint::SavedState::load(&std::path::Path::new(root).join(path))
+        .unwrap()
+        .restore()
+        .unwrap();
+    w.refresh_geometry();
+    w
+}
