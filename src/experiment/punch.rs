@@ -295,6 +295,7 @@ pub fn punch<E: PunchEngine>(
         acc.sum_walls += walls.iter().map(|&i| e.boundary_force(i).norm()).sum::<f64>();
         acc.samples += 1;
         acc.element_pair_tests += e.scene().stats.tested_element_pairs;
+        acc.held_pair_steps += e.scene().stats.held_block_pairs;
         let w = e.scene();
         let rig = rig_of(w);
         acc.sum_rig += rig.map_or(0.0, |r| r.1);
@@ -414,5 +415,6 @@ pub fn punch<E: PunchEngine>(
         active_radius_m: p.active_radius,
         fixed_blocks: w.fixed_mask().iter().filter(|&&f| f).count(),
         element_pair_tests: acc.element_pair_tests,
+        held_pair_steps: acc.held_pair_steps,
     })
 }

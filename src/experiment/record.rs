@@ -76,6 +76,14 @@ pub struct PunchOutcome {
     /// before it was counted).
     #[serde(default)]
     pub element_pair_tests: u64,
+    /// Block-pair steps whose contacts were held by the contact refresh (method §2.8) rather
+    /// than evaluated exactly (absent without it).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub held_pair_steps: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// Running sums of the open force-record interval and the next δ thresholds.
@@ -95,6 +103,9 @@ pub struct PunchAccumulator {
     /// the same on any machine; 0 for the rapier model).
     #[serde(default)]
     pub element_pair_tests: u64,
+    /// Block-pair steps held by the contact refresh so far.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub held_pair_steps: u64,
     /// The VTK snapshots written so far and their simulated times.
     pub snapshots: Vec<(String, f64)>,
     /// Block centroids when the punch started: the reference of the snapshots' displacements.
