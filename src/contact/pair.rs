@@ -476,8 +476,8 @@ pub fn block_pair_cached(
 }
 
 /// [`block_pair_cached`] with the faces integrated by kernel `K`; a kernel with gradients
-/// ([`ExactWithGradient`]) also gives each contacting element pair's [`ElementContact`] to
-/// `record`, with the wrench bitwise the same.
+/// ([`super::potential::ExactWithGradient`]) also gives each contacting element pair's
+/// [`ElementContact`] to `record`, with the wrench bitwise the same.
 pub fn block_pair_cached_with<K: FaceKernel<Scratch = KernelScratch>>(
     law: &ContactLaw,
     a: &BodyView,

@@ -272,7 +272,9 @@ fn clip_in_tetra<const GRAD: bool>(
     sliver: &mut [ElementPolygon; 2],
     gradient: &Cell<Vector3<f64>>,
 ) -> PolygonIntegrals {
-    let corner = face.corners.map(|x| target.lambdas(&x));
+    // Written out rather than by `map`, whose closure the optimiser may leave uninlined.
+    let [x0, x1, x2] = &face.corners;
+    let corner = [target.lambdas(x0), target.lambdas(x1), target.lambdas(x2)];
     let (buf_a, buf_b) = element.split_at_mut(1);
     let (mut lam, mut tmp) = (&mut buf_a[0], &mut buf_b[0]);
     lam.len = poly.len;

@@ -98,52 +98,70 @@ impl HeldPair {
         }
     }
 
-    /// Whether the hold may stand in for an exact evaluation at the current poses: it has
-    /// contacts, fewer than `max_steps` steps held, and every point of A seen from B (and
-    /// of B seen from A) within the tolerance of where it was, by |ΔR p + Δt| ≤ ‖ΔR‖_F |p| +
-    /// |Δt| with |p| at most the bounding radius.
-    fn holds(&self, a: &BodyView, b: &BodyView, refresh: &ContactRefresh) -> bool {
+    /// The pair's relative rotation and translation (A-local → B-local) when the hold may
+    /// stand in for an exact evaluation at the current poses: it has contacts, fewer than
+    /// `max_steps` steps held, and every point of A seen from B (and of B seen from A)
+    /// within the tolerance of where it was, by |ΔR p + Δt| ≤ ‖ΔR‖_F |p| + |Δt| with |p|
+    /// at most the bounding radius.
+    fn holds(&self, a: &BodyView, b: &BodyView, refresh: &ContactRefresh) -> Option<(Matrix3<f64>, Vector3<f64>)> {
         if self.contacts.is_empty() || self.steps >= refresh.max_steps {
-            return false;
+            return None;
         }
         let (rab, tab, tba) = relative_pose(a, b);
         let spin = (rab - self.rab).norm();
         let (ra, rb) = (a.shape.bounding_radius, b.shape.bounding_radius);
-        spin * ra + (tab - self.tab).norm() < refresh.tolerance
-            && spin * rb + (tba - self.tba).norm() < refresh.tolerance
+        let within = spin * ra + (tab - self.tab).norm() < refresh.tolerance
+            && spin * rb + (tba - self.tba).norm() < refresh.tolerance;
+        within.then_some((rab, tab))
     }
 
-    /// The wrench of the held contacts at the current poses and velocities.
-    fn wrench(&self, law: &ContactLaw, a: &BodyView, b: &BodyView) -> PairWrench {
-        let (rab, tab, _) = relative_pose(a, b);
-        let d_ab = a.position - b.position;
-        let mut out = PairWrench {
-            held: true,
-            ..PairWrench::default()
-        };
+    /// The wrench of the held contacts at the current poses and velocities, with `rab`,
+    /// `tab` the pair's relative pose. Everything is summed in B's frame (the law is
+    /// independent of the frame) and turned into the world's once.
+    fn wrench(
+        &self,
+        law: &ContactLaw,
+        a: &BodyView,
+        b: &BodyView,
+        (rab, tab): (Matrix3<f64>, Vector3<f64>),
+    ) -> PairWrench {
+        let rbt = b.rotation.transpose();
+        // c_A − c_B, the centroid velocities' difference and the spins, in B's frame.
+        let d_ab = tab;
+        let dv = rbt * (a.velocity - b.velocity);
+        let (wa, wb) = (rbt * a.omega, rbt * b.omega);
+        let (mut force, mut torque_a, mut torque_b) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+        let mut active = 0;
         for c in &self.contacts {
-            // A's point now, in B's frame, and its displacement from B's point.
+            // A's point now and its displacement from B's point.
             let moved = rab * c.point_a + tab;
             let u = moved - c.point_b;
             let magnitude = c.force - c.stiffness * c.normal.dot(&u);
             if !(magnitude > 0.0) {
                 continue;
             }
-            let r_b = b.rotation * ((moved + c.point_b) * 0.5);
+            let r_b = (moved + c.point_b) * 0.5;
             let r_a = r_b - d_ab;
-            let f_phi = b.rotation * (c.normal * magnitude);
-            let couple = b.rotation * (c.couple * (magnitude / c.force));
-            let v_rel = a.velocity_at(&r_a) - b.velocity_at(&r_b);
+            let f_phi = c.normal * magnitude;
+            let couple = c.couple * (magnitude / c.force);
+            let v_rel = dv + wa.cross(&r_a) - wb.cross(&r_b);
             let Some(extra) = damping_and_friction(law, &f_phi, c.area, &v_rel) else {
                 continue;
             };
             let f = f_phi + extra;
-            out.active_element_pairs += 1;
-            out.force += f;
-            out.torque_a += r_a.cross(&f) + couple;
-            out.torque_b += -r_b.cross(&f) - couple;
+            active += 1;
+            force += f;
+            torque_a += r_a.cross(&f) + couple;
+            torque_b += -r_b.cross(&f) - couple;
         }
-        out
+        PairWrench {
+            force: b.rotation * force,
+            torque_a: b.rotation * torque_a,
+            torque_b: b.rotation * torque_b,
+            active_element_pairs: active,
+            held: true,
+            ..PairWrench::default()
+        }
     }
 }
 
@@ -160,9 +178,9 @@ pub fn block_pair_refreshed(
     scratch: &mut PairScratch,
 ) -> PairWrench {
     if let Some(held) = cache.held.as_mut() {
-        if held.holds(a, b, refresh) {
+        if let Some(pose) = held.holds(a, b, refresh) {
             held.steps += 1;
-            return held.wrench(law, a, b);
+            return held.wrench(law, a, b, pose);
         }
     }
     let mut contacts = std::mem::take(&mut scratch.contacts);
@@ -185,5 +203,6 @@ pub fn held_wrench(
 ) -> PairWrench {
     let mut held = HeldPair::default();
     held.fill(a0, b0, contacts);
-    held.wrench(law, a, b)
+    let (rab, tab, _) = relative_pose(a, b);
+    held.wrench(law, a, b, (rab, tab))
 }
