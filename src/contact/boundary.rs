@@ -7,6 +7,8 @@ use super::law::{damping_and_friction, ContactLaw};
 use super::pair::BodyView;
 use super::potential::RoleSum;
 use crate::geometry::clip::{integrate_linear, Polygon, PolygonIntegrals, MAX_VERTS};
+#[cfg(test)]
+use crate::scene::boundary::prism_sides;
 use crate::scene::boundary::{Boundary, BoundaryKind, Plane};
 use nalgebra::{Point3, Vector3};
 
@@ -139,6 +141,24 @@ fn triangle_in_halfspace_clipped(
     integrate_positions(&poly, &normal, |x| scale * plane.depth(x))
 }
 
+/// Whether triangle `tri` may reach into the sheet's hole of radius `radius` around the y
+/// axis: its box's nearest point to the axis lies within 1.1 `radius`, which bounds the
+/// circumradius of the hole's polygon (≥ 8 sides, as `Boundary::may_touch` uses). A triangle
+/// that cannot has nothing inside the hole, so skipping the clipping changes no result.
+#[inline]
+fn may_reach_hole(tri: &[Point3<f64>; 3], radius: f64) -> bool {
+    let nearest = |k: usize| {
+        let (lo, hi) = (
+            tri[0][k].min(tri[1][k]).min(tri[2][k]),
+            tri[0][k].max(tri[1][k]).max(tri[2][k]),
+        );
+        lo.max(0.0) + (-hi).max(0.0)
+    };
+    let (dx, dz) = (nearest(0), nearest(2));
+    let r = 1.1 * radius;
+    dx * dx + dz * dz <= r * r
+}
+
 /// Potential integrals of one world-frame block triangle against a boundary at time t.
 pub fn triangle_in_boundary(
     tri: &[Point3<f64>; 3],
@@ -149,13 +169,17 @@ pub fn triangle_in_boundary(
 ) -> PolygonIntegrals {
     match &boundary.kind {
         BoundaryKind::HalfSpace { plane } => triangle_in_solid(tri, plane, &[], potential_depth, depths),
-        BoundaryKind::Sheet { bottom_y, hole, .. } => {
+        BoundaryKind::Sheet {
+            bottom_y,
+            hole,
+            hole_radius,
+        } => {
             let plane = Plane {
                 normal: -Vector3::y(),
                 offset: -bottom_y,
             };
             let mut ig = triangle_in_halfspace_clipped(tri, &plane, &[], potential_depth);
-            if !hole.is_empty() && ig.area > 0.0 {
+            if !hole.is_empty() && ig.area > 0.0 && may_reach_hole(tri, *hole_radius) {
                 let inside_hole = triangle_in_halfspace_clipped(tri, &plane, hole, potential_depth);
                 ig.phi -= inside_hole.phi;
                 ig.phi_x -= inside_hole.phi_x;
@@ -163,20 +187,34 @@ pub fn triangle_in_boundary(
             }
             ig
         }
-        BoundaryKind::Indenter { sides, .. } => {
+        BoundaryKind::Indenter { sides, radius, .. } => {
             let bottom = boundary.indenter_bottom(t).unwrap();
-            triangle_in_solid(
-                tri,
-                &Plane {
-                    normal: -Vector3::y(),
-                    offset: -bottom,
-                },
-                sides,
-                potential_depth,
-                depths,
-            )
+            let face = Plane {
+                normal: -Vector3::y(),
+                offset: -bottom,
+            };
+            // A triangle well inside the prism, nearer to the bottom than to every side, sees
+            // the bottom face alone: each side's depth is then above the bottom's largest,
+            // so `triangle_in_solid` would prune every side, and the result is the same.
+            let sides = if clear_of_sides(tri, &face, *radius) {
+                &[]
+            } else {
+                sides.as_slice()
+            };
+            triangle_in_solid(tri, &face, sides, potential_depth, depths)
         }
     }
+}
+
+/// Whether every side of the indenter (radius `radius`, ≥ 8 sides) lies deeper below every
+/// point of `tri` than the bottom `face` at its deepest vertex: a side's depth at a point at
+/// distance ρ from the axis is at least r_in − ρ, with the polygon's inradius
+/// r_in = r √(π / (n tan(π/n))) ≥ 0.97 r for n ≥ 8.
+#[inline]
+fn clear_of_sides(tri: &[Point3<f64>; 3], face: &Plane, radius: f64) -> bool {
+    let rho = tri.iter().map(|p| p.x * p.x + p.z * p.z).fold(0.0, f64::max).sqrt();
+    let deepest = tri.iter().map(|p| face.depth(p)).fold(f64::NEG_INFINITY, f64::max);
+    0.97 * radius - rho > deepest
 }
 
 /// Net contact action of a boundary on one block (world frame).
@@ -246,4 +284,74 @@ pub fn block_boundary(
         out.torque_on_boundary -= torque + (c - p_ref).cross(&f);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// A random triangle of edges up to 1 m with a corner within `spread` of `centre`.
+    fn triangle(rng: &mut rand_chacha::ChaCha8Rng, centre: Point3<f64>, spread: f64) -> [Point3<f64>; 3] {
+        let mut jitter = |s: f64| {
+            Vector3::new(
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+            )
+        };
+        let p0 = centre + jitter(spread);
+        [p0, p0 + jitter(0.5), p0 + jitter(0.5)]
+    }
+
+    /// The early outs of the sheet's hole and the indenter's sides leave every integral
+    /// bitwise as the full clipping gives it, on triangles strewn around the hole's rim and
+    /// under and beside the indenter (a 4.7 m indenter with 64 sides, as at full scale).
+    #[test]
+    fn the_hole_and_side_early_outs_change_no_integral() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (radius, depth) = (2.35, 0.1);
+        let sheet = Boundary::sheet(0.0, radius, 64);
+        let BoundaryKind::Sheet { hole, .. } = &sheet.kind else {
+            unreachable!()
+        };
+        let face = Plane {
+            normal: -Vector3::y(),
+            offset: 0.0,
+        };
+        let mut depths = Vec::new();
+        let (mut skipped_hole, mut skipped_sides) = (0, 0);
+        for k in 0..20_000 {
+            let angle = rng.random_range(0.0..std::f64::consts::TAU);
+            let r = rng.random_range(0.0..2.0 * radius);
+            let at = Point3::new(r * angle.cos(), -0.05, r * angle.sin());
+            let tri = triangle(&mut rng, at, 0.3);
+            // The sheet: the hole's part subtracted only when the triangle may reach it.
+            let gated = triangle_in_boundary(&tri, &sheet, 0.0, depth, &mut depths);
+            let mut full = triangle_in_halfspace_clipped(&tri, &face, &[], depth);
+            if full.area > 0.0 {
+                let inside = triangle_in_halfspace_clipped(&tri, &face, hole, depth);
+                full.phi -= inside.phi;
+                full.phi_x -= inside.phi_x;
+                full.area -= inside.area;
+                skipped_hole += !may_reach_hole(&tri, radius) as u32;
+            }
+            assert_eq!(gated, full, "sheet, triangle {k}: {tri:?}");
+            // The indenter (bottom at y = 0 here): the sides left out only when clear of them.
+            let sides = prism_sides(0.0, 0.0, radius, 64);
+            let with = triangle_in_solid(&tri, &face, &sides, depth, &mut depths);
+            let clear = clear_of_sides(&tri, &face, radius);
+            let without = if clear {
+                triangle_in_solid(&tri, &face, &[], depth, &mut depths)
+            } else {
+                with
+            };
+            skipped_sides += clear as u32;
+            assert_eq!(with, without, "indenter, triangle {k}: {tri:?}");
+        }
+        assert!(
+            skipped_hole > 1000 && skipped_sides > 1000,
+            "{skipped_hole} {skipped_sides}"
+        );
+    }
 }
