@@ -867,3 +867,15 @@ fn cohesion_sweep_reports_the_bonds_beside_the_unbonded_run() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_pick_bound_outside_zero_to_one_is_refused() {
+    let text = one_rubble_manifest("pb", "tradeoff", "paper_error = 1.5\n", "");
+    let (dir, manifest) = sweep_folder("pb", &text);
+    let e = keelsim::sweep::Manifest::load(&manifest).unwrap_err();
+    assert!(
+        e.contains("pb.toml") && e.contains("paper_error = 1.5") && e.contains("(0, 1)"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

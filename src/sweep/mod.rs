@@ -15,6 +15,8 @@
 //!                                 # variants), "rubbles" (generations only, no punch:
 //!                                 # frictions may be empty), or "none"
 //! reference_variant = "dt_half"   # tradeoff only: the variant errors are measured against
+//! quick_look_error = 0.10         # tradeoff only, optional: the picks' bounds on |τ_δ0 error|
+//! paper_error = 0.03              #   (defaults 0.10 and 0.03)
 //! frictions = [0.1, 0.3, 0.6]
 //! engines = ["native", "rapier"]
 //!
@@ -75,6 +77,10 @@ pub struct Manifest {
     pub report: String,
     /// The most accurate variant, against which the tradeoff report measures errors.
     pub reference_variant: Option<String>,
+    /// The tradeoff report's bounds on the |τ_δ0 error| of its picks (default
+    /// `tradeoff_report::QUICK_LOOK_ERROR` and `PAPER_ERROR`).
+    pub quick_look_error: Option<f64>,
+    pub paper_error: Option<f64>,
     pub frictions: Vec<f64>,
     #[serde(default = "default_engines")]
     pub engines: Vec<String>,
@@ -272,6 +278,11 @@ impl Manifest {
         {
             if let Err(allowed) = crate::scenario::check_friction(*mu) {
                 return Err(format!("{f}: friction {mu}: {allowed}"));
+            }
+        }
+        for (key, v) in [("quick_look_error", m.quick_look_error), ("paper_error", m.paper_error)] {
+            if let Some(x) = v.filter(|x| !(x.is_finite() && *x > 0.0 && *x < 1.0)) {
+                return Err(format!("{f}: {key} = {x}: allowed is a fraction in (0, 1)"));
             }
         }
         if m.rubbles.is_empty() || (m.frictions.is_empty() && m.report != "rubbles") {

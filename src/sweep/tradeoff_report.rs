@@ -9,7 +9,8 @@ use crate::stats::relative_change;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Error bounds of the picks: the cheapest variant within these of the reference.
+/// Default error bounds of the picks (a manifest's `quick_look_error`, `paper_error`): the
+/// cheapest variant within these of the reference.
 pub const QUICK_LOOK_ERROR: f64 = 0.10;
 pub const PAPER_ERROR: f64 = 0.03;
 
@@ -41,11 +42,22 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
          \"fixed\": blocks of the far field held fixed (`punch.active_radius_m`).\n",
         m.name
     );
+    // The contact refresh's column, when a run held contacts (method §2.8).
+    let held = |f: &Finished| f.summary.punch.as_ref().map_or(0, |p| p.held_pair_steps);
+    let any_held = rows.iter().any(|f| held(f) > 0);
+    let (held_head, held_rule) = if any_held {
+        (" refresh ε (m) | held pair steps / simulated s |", "---|---|")
+    } else {
+        ("", "")
+    };
     let _ = writeln!(
         md,
-        "| rubble | variant | μ | blocks | fixed | Δt (s) | s (N/m²) | c (N s/m³) | v_ε (m/s) | F_MAX (kN) | F_MAX error | τ_δ0 (kPa) | τ_δ0 error | wall s / simulated s | clippings / simulated s |"
+        "| rubble | variant | μ | blocks | fixed | Δt (s) | s (N/m²) | c (N s/m³) | v_ε (m/s) |{held_head} F_MAX (kN) | F_MAX error | τ_δ0 (kPa) | τ_δ0 error | wall s / simulated s | clippings / simulated s |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|{held_rule}---|---|---|---|---|---|"
+    );
     // (wall s per simulated s, clippings per simulated s if counted, |τ error|, the run)
     let mut picks: Vec<(f64, Option<f64>, f64, &Finished)> = Vec::new();
     for f in rows {
@@ -84,9 +96,21 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             picks.push((c, work_rate, err.abs(), f));
         }
         let work = work_rate.map_or("–".into(), |w| format!("{w:.3e}"));
+        let held_cells = if any_held {
+            let tolerance = s
+                .punch
+                .as_ref()
+                .and_then(|p| p.numerics)
+                .map_or(0.0, |n| n.contact_refresh.tolerance);
+            let rate = (held(f) > 0 && sim > 0.0).then(|| held(f) as f64 / sim);
+            let rate = rate.map_or("–".into(), |r| format!("{r:.3e}"));
+            format!(" {tolerance:e} | {rate} |")
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {fixed} | {:e} | {:e} | {:e} | {:e} | {} | {} | {} | {} | {:.1} | {work} |",
+            "| {} | {} | {} | {} | {fixed} | {:e} | {:e} | {:e} | {:e} |{held_cells} {} | {} | {} | {} | {:.1} | {work} |",
             f.case.rubble,
             f.case.variant,
             f.case.friction,
@@ -103,8 +127,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         );
     }
     // The cost the picks go by: the kernel's work where every candidate has it counted, else
-    // the wall time (then runs of different sessions are compared, which the text says).
-    let by_work = !picks.is_empty() && picks.iter().all(|p| p.1.is_some());
+    // the wall time (then runs of different sessions are compared, which the text says). A
+    // run with held contacts does work the clippings do not count, so it is costed by time.
+    let by_work = !any_held && !picks.is_empty() && picks.iter().all(|p| p.1.is_some());
     if by_work {
         picks.sort_by(|a, b| a.1.unwrap_or(0.0).total_cmp(&b.1.unwrap_or(0.0)));
     } else {
@@ -152,16 +177,27 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             format!("`{label}` ({cost}, at most {:.1} % off{over})", 100.0 * worst)
         })
     };
+    let (quick_look, paper) = (
+        m.quick_look_error.unwrap_or(QUICK_LOOK_ERROR),
+        m.paper_error.unwrap_or(PAPER_ERROR),
+    );
     let _ = writeln!(md, "\n## Picks\n");
     let _ = writeln!(
         md,
         "The rule: the cheapest variant whose τ_δ0 is within {:.0} % of the reference on every \
          run for a quick look, within {:.0} % for a paper (well inside the ±20 % rubble-to-rubble scatter, so \
          that the ensemble, not the numerics, sets the error bars).\n",
-        100.0 * QUICK_LOOK_ERROR,
-        100.0 * PAPER_ERROR
+        100.0 * quick_look,
+        100.0 * paper
     );
-    if !by_work {
+    if any_held {
+        let _ = writeln!(
+            md,
+            "Cost here is wall time, because held contacts (the contact refresh) are work that \
+             the clippings do not count; the wall times come from different sessions of a shared \
+             machine and can mislead by tens of percent.\n"
+        );
+    } else if !by_work {
         let _ = writeln!(
             md,
             "Cost here is wall time, because not every variant has its kernel work counted \
@@ -171,8 +207,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
              again: the results are deterministic) makes the picks go by the counted work.\n"
         );
     }
-    let _ = writeln!(md, "- quick look: {}", pick(QUICK_LOOK_ERROR));
-    let _ = writeln!(md, "- paper: {}\n", pick(PAPER_ERROR));
+    let _ = writeln!(md, "- quick look: {}", pick(quick_look));
+    let _ = writeln!(md, "- paper: {}\n", pick(paper));
     // One colour per knob (the variant name up to its first '_': dt, penalty, damping, …;
     // another rubble's runs in their own), each point tagged with the rest of its name.
     // Cost as the picks take it; the reference itself (error 0) has no place on the log scale.
