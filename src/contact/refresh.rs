@@ -75,9 +75,12 @@ impl HeldPair {
 
     /// Refills the hold from an exact evaluation's contacts (none: the pair holds nothing).
     fn fill(&mut self, a: &BodyView, b: &BodyView, contacts: &[ElementContact]) {
-        (self.rab, self.tab, self.tba) = relative_pose(a, b);
         self.steps = 0;
         self.contacts.clear();
+        if contacts.is_empty() {
+            return; // an empty hold is never used, so its pose is not needed
+        }
+        (self.rab, self.tab, self.tba) = relative_pose(a, b);
         let d_ab = a.position - b.position;
         let (rat, rbt) = (a.rotation.transpose(), b.rotation.transpose());
         for e in contacts {
