@@ -657,31 +657,36 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
                 outln!("packed rubble (tilts ≤ {}°): {b}", b.tilt_deg);
             }
             if let Some(path) = state {
-                let skin = keelsim::world::DEFAULT_CONTACT_SKIN;
+                let skin = Some(keelsim::world::DEFAULT_CONTACT_SKIN);
                 let exact = ContactRefresh::default();
-                let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), exact, None)
-                    .map_err(|e| anyhow::anyhow!(e))?;
-                outln!("saved state {}: {b}", path.display());
-                if full_search {
-                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, None, exact, None)
+                let time = |what: &str,
+                            skin: Option<f64>,
+                            refresh: ContactRefresh,
+                            bonds: Option<&keelsim::contact::bond_set::Freezing>|
+                 -> anyhow::Result<()> {
+                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, skin, refresh, bonds)
                         .map_err(|e| anyhow::anyhow!(e))?;
-                    outln!("saved state {}, full search: {b}", path.display());
+                    outln!("saved state {}{what}: {b}", path.display());
+                    Ok(())
+                };
+                time("", skin, exact, None)?;
+                if full_search {
+                    time(", full search", None, exact, None)?;
                 }
                 if bonded {
-                    let rule = keelsim::contact::bond_set::Freezing::default();
-                    let b =
-                        keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), exact, Some(&rule))
-                            .map_err(|e| anyhow::anyhow!(e))?;
-                    outln!("saved state {}, bonded: {b}", path.display());
+                    time(
+                        ", bonded",
+                        skin,
+                        exact,
+                        Some(&keelsim::contact::bond_set::Freezing::default()),
+                    )?;
                 }
                 if let Some(tolerance) = contact_refresh_m {
                     let refresh = ContactRefresh {
                         tolerance,
                         ..ContactRefresh::default()
                     };
-                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, Some(skin), refresh, None)
-                        .map_err(|e| anyhow::anyhow!(e))?;
-                    outln!("saved state {}, contact refresh {tolerance} m: {b}", path.display());
+                    time(&format!(", contact refresh {tolerance} m"), skin, refresh, None)?;
                 }
             }
             Ok(())

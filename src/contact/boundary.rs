@@ -319,6 +319,7 @@ mod tests {
             normal: -Vector3::y(),
             offset: 0.0,
         };
+        let sides = prism_sides(0.0, 0.0, radius, 64);
         let mut depths = Vec::new();
         let (mut skipped_hole, mut skipped_sides) = (0, 0);
         for k in 0..20_000 {
@@ -338,7 +339,6 @@ mod tests {
             }
             assert_eq!(gated, full, "sheet, triangle {k}: {tri:?}");
             // The indenter (bottom at y = 0 here): the sides left out only when clear of them.
-            let sides = prism_sides(0.0, 0.0, radius, 64);
             let with = triangle_in_solid(&tri, &face, &sides, depth, &mut depths);
             let clear = clear_of_sides(&tri, &face, radius);
             let without = if clear {

@@ -2,8 +2,6 @@
 //! method §2.3 evaluated, and the contact law applied per element pair (method §2.4).
 
 use super::law::{damping_and_friction, ContactLaw};
-#[cfg(doc)]
-use super::potential::ExactWithGradient;
 use super::potential::{Exact, KernelScratch, RoleSum};
 use crate::geometry::clip::{Polygon, PolygonIntegrals, PositionPolygon};
 use crate::geometry::tetra::FACE_VERTICES;
@@ -557,15 +555,15 @@ fn search(
 }
 
 /// The relative frames of a block pair: x_B = rab x_A + tab and x_A = rba x_B + tba.
-struct Frames {
-    rab: Matrix3<f64>,
-    tab: Vector3<f64>,
+pub(crate) struct Frames {
+    pub(crate) rab: Matrix3<f64>,
+    pub(crate) tab: Vector3<f64>,
     rba: Matrix3<f64>,
-    tba: Vector3<f64>,
+    pub(crate) tba: Vector3<f64>,
 }
 
 impl Frames {
-    fn new(a: &BodyView, b: &BodyView) -> Self {
+    pub(crate) fn new(a: &BodyView, b: &BodyView) -> Self {
         // Frames: x_world = R x_local + c.
         let rab = b.rotation.transpose() * a.rotation; // A-local → B-local
         let tab = b.rotation.transpose() * (a.position - b.position);

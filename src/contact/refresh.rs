@@ -20,7 +20,7 @@
 //! are at most ε deep: the same order as the error of the update itself.
 
 use super::law::{damping_and_friction, ContactLaw};
-use super::pair::{block_pair_cached_with, BodyView, ElementContact, PairCache, PairScratch, PairWrench};
+use super::pair::{block_pair_cached_with, BodyView, ElementContact, Frames, PairCache, PairScratch, PairWrench};
 use super::potential::ExactWithGradient;
 use crate::dynamics::params::ContactRefresh;
 use nalgebra::{Matrix3, Vector3};
@@ -58,15 +58,6 @@ pub struct HeldPair {
     contacts: Vec<HeldContact>,
 }
 
-/// The relative pose of a pair: A-local → B-local rotation and translation, and the
-/// translation of B-local → A-local (as the contact cache computes it).
-fn relative_pose(a: &BodyView, b: &BodyView) -> (Matrix3<f64>, Vector3<f64>, Vector3<f64>) {
-    let rab = b.rotation.transpose() * a.rotation;
-    let tab = b.rotation.transpose() * (a.position - b.position);
-    let tba = a.rotation.transpose() * (b.position - a.position);
-    (rab, tab, tba)
-}
-
 impl HeldPair {
     /// Whether the pair holds no contact (it is then evaluated exactly at every step).
     pub fn is_empty(&self) -> bool {
@@ -80,7 +71,8 @@ impl HeldPair {
         if contacts.is_empty() {
             return; // an empty hold is never used, so its pose is not needed
         }
-        (self.rab, self.tab, self.tba) = relative_pose(a, b);
+        let f = Frames::new(a, b);
+        (self.rab, self.tab, self.tba) = (f.rab, f.tab, f.tba);
         let d_ab = a.position - b.position;
         let (rat, rbt) = (a.rotation.transpose(), b.rotation.transpose());
         for e in contacts {
@@ -110,12 +102,12 @@ impl HeldPair {
         if self.contacts.is_empty() || self.steps >= refresh.max_steps {
             return None;
         }
-        let (rab, tab, tba) = relative_pose(a, b);
-        let spin = (rab - self.rab).norm();
+        let f = Frames::new(a, b);
+        let spin = (f.rab - self.rab).norm();
         let (ra, rb) = (a.shape.bounding_radius, b.shape.bounding_radius);
-        let within = spin * ra + (tab - self.tab).norm() < refresh.tolerance
-            && spin * rb + (tba - self.tba).norm() < refresh.tolerance;
-        within.then_some((rab, tab))
+        let within = spin * ra + (f.tab - self.tab).norm() < refresh.tolerance
+            && spin * rb + (f.tba - self.tba).norm() < refresh.tolerance;
+        within.then_some((f.rab, f.tab))
     }
 
     /// The wrench of the held contacts at the current poses and velocities, with `rab`,
@@ -206,6 +198,6 @@ pub fn held_wrench(
 ) -> PairWrench {
     let mut held = HeldPair::default();
     held.fill(a0, b0, contacts);
-    let (rab, tab, _) = relative_pose(a, b);
-    held.wrench(law, a, b, (rab, tab))
+    let f = Frames::new(a, b);
+    held.wrench(law, a, b, (f.rab, f.tab))
 }
