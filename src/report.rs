@@ -14,16 +14,12 @@ use crate::world::World;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Threshold of the failure-angle rule (m): v_b falls to 100 mm (method §4).
-pub const FAILURE_THRESHOLD: f64 = 0.1;
+pub use crate::analysis::{BOTTOM_CELL, BOTTOM_DR, FAILURE_THRESHOLD};
 /// Bins of the displacement field (m).
 pub const FIELD_DR: f64 = 0.25;
 pub const FIELD_DY: f64 = 0.2;
 /// The contours drawn on a displacement field at δ: v_r = c δ for each c here.
 pub const FIELD_CONTOURS: [f64; 5] = [0.1, 0.3, 0.5, 0.7, 0.9];
-/// Columns that define keel-bottom points, and the radial bins of v_b (m).
-pub const BOTTOM_CELL: f64 = 0.5;
-pub const BOTTOM_DR: f64 = 0.25;
 
 /// Results at one field δ.
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -39,6 +39,13 @@ pub struct PunchSettings {
     pub snapshot_interval: f64,
     /// δ at which displacement fields and keel-bottom profiles are taken (m).
     pub field_deltas: Vec<f64>,
+    /// The keel-bottom profile is also taken every `bottom_profile_interval` of δ (m) up to
+    /// `bottom_profile_until` (m; 0: not taken), from the keel-bottom points alone
+    /// (`bottom_fine.csv`): where the failure starts, finer than the field δ.
+    #[serde(default)]
+    pub bottom_profile_interval: f64,
+    #[serde(default)]
+    pub bottom_profile_until: f64,
     /// Cone angles α (deg) for F_α.
     pub cone_angles_deg: Vec<f64>,
     /// Re-settling time when the punch's numerics differ from the rubble's (s).

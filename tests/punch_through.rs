@@ -63,6 +63,21 @@ fn tiny_punch_through_runs_end_to_end_and_reports_every_quantity() {
     ] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
+    // The fine keel-bottom record (every 10 mm up to δ_max here) holds at each field δ the
+    // profile the analysis found from that δ's poses: the same points, bins and poses.
+    let fine = std::fs::read_to_string(dir.join("bottom_fine.csv")).unwrap();
+    let fine = keelsim::experiment::punch::read_fine_bottom(&fine).unwrap();
+    let deltas: Vec<f64> = fine.iter().map(|(d, _)| *d).collect();
+    assert_eq!(deltas.len(), 4, "{deltas:?}");
+    for (k, d) in deltas.iter().enumerate() {
+        assert!((d - 0.01 * (k + 1) as f64).abs() < 1e-12, "{deltas:?}");
+    }
+    for (k, mm) in [(1, "020"), (3, "040")] {
+        let at_field = std::fs::read_to_string(dir.join(format!("keel_bottom_{mm}mm.csv"))).unwrap();
+        let at_field = keelsim::analysis::BottomProfile::from_csv(&at_field).unwrap();
+        assert!(!at_field.r.is_empty());
+        assert_eq!(fine[k].1, at_field, "δ = {mm} mm");
+    }
     // A folder stored without its poses (as the sweeps commit their small cases) rewrites
     // its report without losing what was found at each field δ.
     let keel_bottom = std::fs::read_to_string(dir.join("keel_bottom.svg")).unwrap();
@@ -192,6 +207,11 @@ fn an_interrupted_punch_resumes_to_the_same_force_record() {
     );
     assert_eq!(a.lines().count(), 41);
     assert!(a == b, "force.csv differs after resume");
+    assert_eq!(
+        std::fs::read_to_string(straight.join("bottom_fine.csv")).unwrap(),
+        std::fs::read_to_string(broken.join("bottom_fine.csv")).unwrap(),
+        "bottom_fine.csv differs after resume"
+    );
     let start = rec_start(&straight);
 
     // The same rubble punched with other numerics (a speed–accuracy study): it re-settles

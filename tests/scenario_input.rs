@@ -215,6 +215,37 @@ fn a_far_field_radius_inside_the_indenter_is_refused() {
     assert_eq!(settings(3.0).unwrap().unwrap().active_radius, Some(3.0));
 }
 
+#[test]
+fn the_fine_keel_bottom_record_defaults_to_250_mm_and_refuses_a_span_past_the_travel() {
+    let text = |keys: &str| {
+        GOOD.replace(
+            "[sheet]",
+            "[sheet]\n[indenter]\ndiameter_m = 2.0\nbottom_y_m = -0.05\nspeed_m_s = 0.05",
+        ) + &format!("\n[punch]\n{keys}\n")
+    };
+    let settings = |keys: &str| {
+        Scenario::parse(&text(keys), "case.toml")
+            .unwrap()
+            .punch_settings("case.toml")
+    };
+    let p = settings("").unwrap().unwrap();
+    assert_eq!((p.bottom_profile_interval, p.bottom_profile_until), (0.01, 0.25));
+    let p = settings("delta_max_m = 0.1\nfield_deltas_m = [0.1]").unwrap().unwrap();
+    assert_eq!(p.bottom_profile_until, 0.1);
+    assert_eq!(settings("bottom_profile_until_m = 0.0").unwrap().unwrap().bottom_profile_until, 0.0);
+    for (keys, key, value, allowed) in [
+        ("bottom_profile_until_m = 0.8", "punch.bottom_profile_until_m", "0.8", "[0, delta_max_m = 0.7]"),
+        ("bottom_profile_until_m = -0.1", "punch.bottom_profile_until_m", "-0.1", "[0, delta_max_m"),
+        ("bottom_profile_interval_m = 0.0", "punch.bottom_profile_interval_m", "0", "> 0"),
+    ] {
+        let e = settings(keys).unwrap_err().to_string();
+        assert!(
+            e.contains("case.toml") && e.contains(key) && e.contains(value) && e.contains(allowed),
+            "{keys}: {e}"
+        );
+    }
+}
+
 /// The sections of a legacy VTK file keelsim wrote: name → its lines of values.
 fn vtk_sections(text: &str) -> std::collections::HashMap<String, Vec<String>> {
     let lines: Vec<&str> = text.lines().collect();

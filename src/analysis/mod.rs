@@ -402,6 +402,12 @@ pub fn mean_normalised_field(fields: &[(Field, f64)]) -> Result<Field, String> {
     })
 }
 
+/// Threshold of the failure-angle rule (m): v_b falls to 100 mm (method §4).
+pub const FAILURE_THRESHOLD: f64 = 0.1;
+/// Columns that define keel-bottom points, and the radial bins of v_b (m).
+pub const BOTTOM_CELL: f64 = 0.5;
+pub const BOTTOM_DR: f64 = 0.25;
+
 /// The keel-bottom points: in each square column (side `cell`) of the initial configuration,
 /// the lowest block vertex. Returns their indices into `p0`.
 pub fn keel_bottom_points(p0: &[[f64; 3]], cell: f64) -> Vec<usize> {
@@ -418,7 +424,7 @@ pub fn keel_bottom_points(p0: &[[f64; 3]], cell: f64) -> Vec<usize> {
 
 /// Keel-bottom profile v_b(r): mean downward displacement and mean initial depth of the
 /// keel-bottom points, binned by initial r (bins `dr`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BottomProfile {
     pub r: Vec<f64>,
     pub v_b: Vec<f64>,
@@ -520,21 +526,21 @@ pub fn compaction(
 /// compacted so that its bottom moved less than v_t, and the formula would put the failure
 /// surface under the indenter, with a negative angle).
 pub fn failure_angle(profile: &BottomProfile, indenter_diameter: f64, v_t: f64) -> Option<(f64, f64, f64)> {
+    failure_angle_signed(profile, indenter_diameter, v_t).filter(|f| f.1 >= indenter_diameter / 2.0)
+}
+
+/// The failure angle's rule without its last condition: where v_b first falls to `v_t` inside
+/// the indenter's radius, the angle is negative. At the very start of a punch that is where
+/// the deformation is, around the axis (the reference reports α_t < 0 there).
+pub fn failure_angle_signed(profile: &BottomProfile, indenter_diameter: f64, v_t: f64) -> Option<(f64, f64, f64)> {
     let k0 = profile.v_b.iter().position(|&v| v > v_t)?;
-    for k in k0 + 1..profile.r.len() {
-        if profile.v_b[k] <= v_t {
-            let (v1, v2) = (profile.v_b[k - 1], profile.v_b[k]);
-            let t = (v1 - v_t) / (v1 - v2);
-            let r_t = profile.r[k - 1] + t * (profile.r[k] - profile.r[k - 1]);
-            let y_t = profile.y0[k - 1] + t * (profile.y0[k] - profile.y0[k - 1]);
-            if r_t < indenter_diameter / 2.0 {
-                return None;
-            }
-            let alpha = ((r_t - indenter_diameter / 2.0) / y_t.abs()).atan();
-            return Some((alpha, r_t, y_t));
-        }
-    }
-    None
+    (k0 + 1..profile.r.len()).find(|&k| profile.v_b[k] <= v_t).map(|k| {
+        let (v1, v2) = (profile.v_b[k - 1], profile.v_b[k]);
+        let t = (v1 - v_t) / (v1 - v2);
+        let r_t = profile.r[k - 1] + t * (profile.r[k] - profile.r[k - 1]);
+        let y_t = profile.y0[k - 1] + t * (profile.y0[k] - profile.y0[k - 1]);
+        (((r_t - indenter_diameter / 2.0) / y_t.abs()).atan(), r_t, y_t)
+    })
 }
 
 #[cfg(test)]
@@ -740,7 +746,14 @@ mod tests {
             let q: Vec<[f64; 3]> = p0.iter().map(|a| [a[0], a[1] - v_of(a[0]), a[2]]).collect();
             bottom_profile(&p0, &q, &bottom, 0.1, 5.0)
         };
-        assert_eq!(failure_angle(&plug(&|r| (0.15 - r / 6.0).max(0.0)), 2.0, 0.1), None);
+        let compacted = plug(&|r| (0.15 - r / 6.0).max(0.0));
+        assert_eq!(failure_angle(&compacted, 2.0, 0.1), None);
+        // The signed rule gives it: v_b = 0.15 − r/6 falls to 0.1 at r_t = 0.3 (between the
+        // bins at 0.25 and 0.35, linear there), α_t = atan((0.3 − 1)/2) < 0.
+        let (alpha, r_t, _) = failure_angle_signed(&compacted, 2.0, 0.1).unwrap();
+        assert!((r_t - 0.3).abs() < 1e-9, "{r_t}");
+        assert!((alpha - (-0.35f64).atan()).abs() < 1e-9, "{alpha}");
+        assert_eq!(failure_angle_signed(&plug(&|_| 0.3), 2.0, 0.1), None);
         assert_eq!(failure_angle(&plug(&|_| 0.3), 2.0, 0.1), None);
         // The field bins hold the same displacements.
         let f = displacement_field(&p0, &p, 0.5, 0.5, 5.0, 0.0, -3.0);

@@ -6,6 +6,7 @@
 use super::phase::{bar, checkpoint_or_stop, io, open_csv, Control, PhaseError, PhaseProgress};
 use super::record::PunchOutcome;
 use super::run_folder::RunFolder;
+use crate::analysis;
 use crate::checkpoint;
 use crate::contact::bond_set::{BondCounts, Freezing};
 use crate::output::{centroids, vtk_series_text, write_vtk_bonds, write_vtk_boundaries, write_vtk_mesh};
@@ -56,6 +57,64 @@ pub fn block_vertices(w: &World) -> Vec<Vec<[f64; 3]>> {
     (0..w.bodies.len())
         .map(|j| w.block_vertices(j).iter().map(|p| [p.x, p.y, p.z]).collect())
         .collect()
+}
+
+/// The keel-bottom points of the rubble as it stands (method §4, columns of
+/// [`analysis::BOTTOM_CELL`]): each one's index among the flattened block vertices and its
+/// position.
+fn keel_bottom_of(w: &World) -> Vec<(usize, [f64; 3])> {
+    let p0: Vec<[f64; 3]> = block_vertices(w).into_iter().flatten().collect();
+    analysis::keel_bottom_points(&p0, analysis::BOTTOM_CELL)
+        .into_iter()
+        .map(|i| (i, p0[i]))
+        .collect()
+}
+
+/// The keel-bottom profile v_b(r) of `points` (from [`keel_bottom_of`]) in the blocks' poses
+/// now, binned as the field δ's profiles are ([`analysis::BOTTOM_DR`]).
+fn bottom_profile_now(w: &World, points: &[(usize, [f64; 3])]) -> analysis::BottomProfile {
+    let p: Vec<[f64; 3]> = block_vertices(w).into_iter().flatten().collect();
+    let p0: Vec<[f64; 3]> = points.iter().map(|(_, x)| *x).collect();
+    let now: Vec<[f64; 3]> = points.iter().map(|(i, _)| p[*i]).collect();
+    let all: Vec<usize> = (0..points.len()).collect();
+    let r_max = p0.iter().map(|x| x[0].hypot(x[2])).fold(0.0, f64::max) + analysis::BOTTOM_DR;
+    analysis::bottom_profile(&p0, &now, &all, analysis::BOTTOM_DR, r_max)
+}
+
+/// Header of `bottom_fine.csv`: a [`analysis::BottomProfile`] row per non-empty bin, by δ.
+pub const BOTTOM_FINE_HEADER: &str = "delta_m,r_m,v_b_m,y_bottom_m,points";
+
+/// `bottom_fine.csv`'s text for the profiles taken at each δ.
+fn fine_bottom_csv(profiles: &[(f64, analysis::BottomProfile)]) -> String {
+    let mut csv = format!("{BOTTOM_FINE_HEADER}\n");
+    for (delta, prof) in profiles {
+        for k in 0..prof.r.len() {
+            csv.push_str(&format!(
+                "{delta},{},{},{},{}\n",
+                prof.r[k], prof.v_b[k], prof.y0[k], prof.count[k]
+            ));
+        }
+    }
+    csv
+}
+
+/// The profiles of a `bottom_fine.csv` text, by δ (m); None if a row is not in its form.
+pub fn read_fine_bottom(text: &str) -> Option<Vec<(f64, analysis::BottomProfile)>> {
+    let mut out: Vec<(f64, analysis::BottomProfile)> = Vec::new();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let [delta, r, v_b, y0, count] = f[..] else { return None };
+        let delta: f64 = delta.parse().ok()?;
+        if out.last().is_none_or(|(d, _)| *d != delta) {
+            out.push((delta, analysis::BottomProfile::default()));
+        }
+        let prof = &mut out.last_mut()?.1;
+        prof.r.push(r.parse().ok()?);
+        prof.v_b.push(v_b.parse().ok()?);
+        prof.y0.push(y0.parse().ok()?);
+        prof.count.push(count.parse().ok()?);
+    }
+    Some(out)
 }
 
 /// What the punch needs of a model of the scene: the native engine (`World`), or the rapier
@@ -279,6 +338,9 @@ pub fn punch<E: PunchEngine>(
         write_vtk_bonds(&dir.join(bonds_of("punch_000mm.vtk")), w, |t| delta_at(w, t)).map_err(io)?;
         acc.snapshots.push(("punch_000mm.vtk".into(), w.time));
         acc.next_snapshot = 1;
+        if p.bottom_profile_until > 0.0 {
+            acc.fine_bottom.points = keel_bottom_of(w);
+        }
     }
     while acc.next_record < n_records {
         if let Err(err) = e.advance() {
@@ -365,6 +427,14 @@ pub fn punch<E: PunchEngine>(
             checkpoint::write_file_whole(&path, serde_json::to_string(&sample).map_err(io)?).map_err(io)?;
             acc.next_field += 1;
         }
+        let fb = &mut acc.fine_bottom;
+        while !fb.points.is_empty() {
+            let next = (fb.profiles.len() + 1) as f64 * p.bottom_profile_interval;
+            if next > p.bottom_profile_until + 1e-12 || delta < next - 1e-12 {
+                break;
+            }
+            fb.profiles.push((next, bottom_profile_now(w, &fb.points)));
+        }
         let progress = || PhaseProgress {
             phase: "punch".into(),
             started_at: start_time,
@@ -404,6 +474,11 @@ pub fn punch<E: PunchEngine>(
     }
     for (path, files) in series {
         std::fs::write(&path, vtk_series_text(files)).map_err(|e| io(format!("{}: {e}", path.display())))?;
+    }
+    if !acc.fine_bottom.points.is_empty() {
+        let path = RunFolder::new(dir).bottom_fine_csv();
+        std::fs::write(&path, fine_bottom_csv(&acc.fine_bottom.profiles))
+            .map_err(|e| io(format!("{}: {e}", path.display())))?;
     }
     checkpoint::remove(&RunFolder::new(dir).checkpoint());
     Ok(PunchOutcome {

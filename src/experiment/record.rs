@@ -111,4 +111,25 @@ pub struct PunchAccumulator {
     /// Block centroids when the punch started: the reference of the snapshots' displacements.
     #[serde(default)]
     pub reference_centroids: Vec<[f64; 3]>,
+    /// The fine keel-bottom record taken so far (`punch.bottom_profile_*`).
+    #[serde(default, skip_serializing_if = "FineBottom::is_empty")]
+    pub fine_bottom: FineBottom,
+}
+
+/// The keel-bottom profile v_b(r) every `punch.bottom_profile_interval_m` of δ up to
+/// `punch.bottom_profile_until_m` (`bottom_fine.csv`), from the keel-bottom points of the
+/// rubble as punched (method §4) alone.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct FineBottom {
+    /// Each keel-bottom point: its index among the blocks' vertices (flattened block by
+    /// block) and its position when the punch started (m).
+    pub points: Vec<(usize, [f64; 3])>,
+    /// The profiles taken so far, by δ (m).
+    pub profiles: Vec<(f64, crate::analysis::BottomProfile)>,
+}
+
+impl FineBottom {
+    fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
 }

@@ -85,6 +85,11 @@ impl RunFolder {
             .join(format!("field_{:03}mm.csv", (delta_m * 1000.0).round() as u64))
     }
 
+    /// The fine keel-bottom record of the punch's start (`punch.bottom_profile_*`).
+    pub fn bottom_fine_csv(&self) -> PathBuf {
+        self.dir.join("bottom_fine.csv")
+    }
+
     /// The keel-bottom profile v_b(r) the analysis wrote for δ = `delta_m`.
     pub fn keel_bottom_csv(&self, delta_m: f64) -> PathBuf {
         self.dir
@@ -201,6 +206,7 @@ pub fn is_keelsim_file(name: &str) -> bool {
         "force.svg",
         "keel_bottom.svg",
         "failure_angle.csv",
+        "bottom_fine.csv",
         "failure_angle.svg",
         "side_view.svg",
         "settle",

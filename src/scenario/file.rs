@@ -146,6 +146,11 @@ pub struct PunchSection {
     /// δ at which displacement fields and keel-bottom profiles are written (m).
     /// Default [0.1, 0.3, 0.5, 0.7].
     pub field_deltas_m: Option<Vec<f64>>,
+    /// δ interval of the fine keel-bottom record `bottom_fine.csv` (m). Default 0.01.
+    pub bottom_profile_interval_m: Option<f64>,
+    /// δ up to which the fine keel-bottom record is taken (m); 0 turns it off. Default
+    /// 0.25, or delta_max_m if smaller.
+    pub bottom_profile_until_m: Option<f64>,
     /// Failure angles α (degrees) for the buoyancy of a rubble cone F_α. Default [0, 15, 30].
     pub cone_angles_deg: Option<Vec<f64>>,
     /// When a saved rubble is punched with `[numerics]` that differ from those it was saved

@@ -815,6 +815,19 @@ impl Scenario {
         }
         let mut field_deltas = field_deltas;
         field_deltas.sort_by(f64::total_cmp);
+        let bottom_profile_interval =
+            c.positive("punch.bottom_profile_interval_m", p.bottom_profile_interval_m.unwrap_or(0.01))?;
+        let bottom_profile_until = match p.bottom_profile_until_m {
+            None => delta_max.min(0.25),
+            Some(u) if u.is_finite() && (0.0..=delta_max).contains(&u) => u,
+            Some(u) => {
+                return Err(c.err(
+                    "punch.bottom_profile_until_m",
+                    u,
+                    &format!("must be in [0, delta_max_m = {delta_max}] (0: no fine keel-bottom record)"),
+                ))
+            }
+        };
         let cone_angles_deg = p.cone_angles_deg.clone().unwrap_or_else(|| vec![0.0, 15.0, 30.0]);
         for (i, a) in cone_angles_deg.iter().enumerate() {
             if !(a.is_finite() && (0.0..90.0).contains(a)) {
@@ -832,6 +845,8 @@ impl Scenario {
             record_interval: c.positive("punch.record_interval_m", p.record_interval_m.unwrap_or(0.001))?,
             snapshot_interval: c.non_negative("punch.snapshot_interval_m", p.snapshot_interval_m.unwrap_or(0.1))?,
             field_deltas,
+            bottom_profile_interval,
+            bottom_profile_until,
             cone_angles_deg,
             resettle: c.non_negative("punch.resettle_s", p.resettle_s.unwrap_or(0.5))?,
             active_radius: match p.active_radius_m {

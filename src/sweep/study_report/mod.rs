@@ -12,6 +12,8 @@
 //! - **Deformation** (Figs. 16–18): over the configurations punched farthest, the mean
 //!   keel-bottom profile v̄_b(r) at several δ, the mean compaction (v̄_b − δ)/h_δ0 and the
 //!   failure angle α_t against δ, with their spread; the δ at which F first reaches F_MAX.
+//! - **The start of the failure**: the signed α_t every 10 mm of δ from the runs that kept a
+//!   fine keel-bottom record, mean per μ with the runs defining it.
 //! - **Penalty study**: rubbles punched with another penalty s (variants that set
 //!   `numerics.penalty_n_m2`) beside their base runs: τ_δ0 at each s and its change from one s to the
 //!   next, against the spread of τ_δ0 between configurations at one s.
@@ -21,10 +23,11 @@
 //! record. Every number is read from the sweep's run folders.
 //!
 //! One file per section, in the order above (`rubbles`, `table2`, `strength`, `deformation`,
-//! `penalty`); the runs table, the readers of the run folders and the text helpers shared by
+//! `failure_start`, `penalty`); the runs table, the readers of the run folders and the text helpers shared by
 //! the sections live here.
 
 mod deformation;
+mod failure_start;
 mod penalty;
 mod rubbles;
 mod strength;
@@ -194,6 +197,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let mut glance = table2::section(&mut md, &mus, &base);
     strength::section(&mut md, root, m, &mus, &base)?;
     deformation::section(&mut md, root, m, &mus, &base)?;
+    let unpenalised: Vec<&Finished> = native.iter().copied().filter(|f| !is_penalty(f)).collect();
+    failure_start::section(&mut md, root, m, &unpenalised)?;
     glance.extend(penalty::section(&mut md, &runs));
     if !glance.is_empty() {
         let list: String = glance.iter().map(|l| format!("- {l}\n")).collect();
