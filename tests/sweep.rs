@@ -677,6 +677,60 @@ overrides = { rubble = { dt_s = 3.0e-4 } }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// What sets the porosity (`report = "porosity"`): two tiny seeds released at 0.1 m/s and two
+/// at 0.5 m/s. The report groups them by setting, names the changed key, draws
+/// η against it, and `--report-only` rewrites it byte for byte.
+#[test]
+fn porosity_sweep_groups_rubbles_by_the_settings_they_change() {
+    let (dir, manifest) = sweep_folder(
+        "poro",
+        r#"
+name = "poro"
+report = "porosity"
+frictions = []
+[[rubbles]]
+name = "s5"
+scenario = "tiny.toml"
+overrides = { rubble = { release_speed_m_s = 0.1 } }
+[[rubbles]]
+name = "s6"
+scenario = "tiny.toml"
+overrides = { rubble = { seed = 6, release_speed_m_s = 0.1 } }
+[[rubbles]]
+name = "fast5"
+scenario = "tiny.toml"
+overrides = { rubble = { release_speed_m_s = 0.5 } }
+[[rubbles]]
+name = "fast6"
+scenario = "tiny.toml"
+overrides = { rubble = { seed = 6, release_speed_m_s = 0.5 } }
+"#,
+    );
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
+    assert!(done.is_empty(), "no punches");
+    let md = std::fs::read_to_string(dir.join("poro.md")).unwrap();
+    assert!(md.contains("| base | 2 | 0."), "{md}");
+    assert!(md.contains("| rubble.release_speed_m_s = 0.5 | 2 | 0."), "{md}");
+    // The η of each rubble, as its generation folder measured it, and the group's mean.
+    let eta = |r: &str| -> f64 {
+        let rec: keelsim::experiment::ExperimentRecord = serde_json::from_str(
+            &std::fs::read_to_string(dir.join(format!("runs/{r}/generate/experiment.json"))).unwrap(),
+        )
+        .unwrap();
+        rec.keel.unwrap().porosity
+    };
+    let fast = (eta("fast5") + eta("fast6")) / 2.0;
+    let line = md
+        .lines()
+        .find(|l| l.starts_with("`rubble.release_speed_m_s`"))
+        .unwrap_or_else(|| panic!("{md}"));
+    assert!(line.contains(&format!("0.5: {fast:.3} ± ")), "{line}");
+    assert!(dir.join("poro_rubble_release_speed_m_s.svg").exists());
+    keelsim::sweep::run(&manifest, &Control::default(), false, 1, &[]).unwrap();
+    assert_eq!(std::fs::read_to_string(dir.join("poro.md")).unwrap(), md);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A case that fails (here a Δt far above the critical estimate, refused at its start) does
 /// not stop the others, and the sweep fails at the end naming it, after writing the results
 /// of the cases that finished.

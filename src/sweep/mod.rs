@@ -13,7 +13,9 @@
 //!                                 # "base"), "kernel" (the same cases by two kernels, against
 //!                                 # variant "base"), "cohesion" (unbonded against bonded
 //!                                 # variants), "rubbles" (generations only, no punch:
-//!                                 # frictions may be empty), or "none"
+//!                                 # frictions may be empty), "porosity" (generations only:
+//!                                 # what sets η, by the settings the rubbles differ in),
+//!                                 # or "none"
 //! reference_variant = "dt_half"   # tradeoff only: the variant errors are measured against
 //! quick_look_error = 0.10         # tradeoff only, optional: the picks' bounds on |τ_δ0 error|
 //! paper_error = 0.03              #   (defaults 0.10 and 0.03)
@@ -49,6 +51,7 @@ pub mod cohesion_report;
 pub mod crosscheck_report;
 pub mod kernel_report;
 pub mod lock;
+pub mod porosity_report;
 pub mod rubbles_report;
 pub mod sensitivity_report;
 pub mod slurm;
@@ -99,6 +102,7 @@ pub const REPORTS: &[&str] = &[
     "kernel",
     "cohesion",
     "rubbles",
+    "porosity",
     "none",
 ];
 
@@ -248,6 +252,12 @@ fn mu_tag(mu: f64) -> String {
 }
 
 impl Manifest {
+    /// Whether the manifest only generates rubbles (no punch): reports `rubbles` and
+    /// `porosity`.
+    pub fn generations_only(&self) -> bool {
+        matches!(self.report.as_str(), "rubbles" | "porosity")
+    }
+
     /// Reads and checks a manifest; errors name the file, the key and the value.
     pub fn load(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
@@ -285,7 +295,7 @@ impl Manifest {
                 return Err(format!("{f}: {key} = {x}: allowed is a fraction in (0, 1)"));
             }
         }
-        if m.rubbles.is_empty() || (m.frictions.is_empty() && m.report != "rubbles") {
+        if m.rubbles.is_empty() || (m.frictions.is_empty() && !m.generations_only()) {
             return Err(format!(
                 "{f}: needs at least one [[rubbles]] entry and one value in frictions"
             ));
@@ -575,7 +585,7 @@ pub fn list(manifest_path: &Path, stage: Stage, only: &[String]) -> Result<Vec<S
             .iter()
             .filter(|r| r.rubble.is_none())
             .filter(|r| {
-                if m.report == "rubbles" {
+                if m.generations_only() {
                     only.is_empty() || only.iter().any(|s| s.rubble == r.name)
                 } else {
                     cases.iter().any(|c| c.rubble == r.name && selected(c))
@@ -583,7 +593,7 @@ pub fn list(manifest_path: &Path, stage: Stage, only: &[String]) -> Result<Vec<S
             })
             .map(|r| r.name.clone())
             .collect(),
-        Stage::All | Stage::Punch if m.report == "rubbles" => Vec::new(),
+        Stage::All | Stage::Punch if m.generations_only() => Vec::new(),
         Stage::All | Stage::Punch => cases.iter().filter(|c| selected(c)).map(Case::selection).collect(),
     })
 }
@@ -626,7 +636,7 @@ impl Selection {
                 at()
             ));
         }
-        if m.report == "rubbles" && variant.is_some() {
+        if m.generations_only() && variant.is_some() {
             return Err(format!(
                 "{}: a generations-only manifest has no cases: write RUBBLE",
                 at()
@@ -638,7 +648,7 @@ impl Selection {
             friction,
             engine,
         };
-        if m.report != "rubbles" && !cases.iter().any(|c| s.selects(c)) {
+        if !m.generations_only() && !cases.iter().any(|c| s.selects(c)) {
             let of_rubble: Vec<String> = cases
                 .iter()
                 .filter(|c| c.rubble == s.rubble)
@@ -702,11 +712,11 @@ pub fn run_stage(
         .iter()
         .map(|o| Selection::parse(o, &m, &cases, manifest_path))
         .collect::<Result<Vec<_>, _>>()?;
-    if m.report == "rubbles" && stage == Stage::Punch {
+    if m.generations_only() && stage == Stage::Punch {
         say(&format!("{}: a generations-only manifest has no punches", m.name));
         return Ok(Vec::new());
     }
-    if m.report == "rubbles" {
+    if m.generations_only() {
         let rubbles: Vec<String> = only.iter().map(|s| s.rubble.clone()).collect();
         let done = rubbles_report::run(&m, &base, ctl, run_missing, &rubbles, &command)?;
         say(&format!(

@@ -4,7 +4,8 @@
 //! formed (Δt and s while the rubble forms, the release's placement tries); each group gets
 //! its mean and spread over seeds, and each later group its seed-by-seed change from the
 //! earlier group it differs from least, so that a change of how rubbles form can be set
-//! against the scatter between random rubbles.
+//! against the scatter between random rubbles. A `report = "porosity"` manifest runs the
+//! same way and writes `porosity_report`'s report instead.
 
 use super::{mean_pm, Manifest, RubbleEntry};
 use crate::analysis::keel::KeelGeometry;
@@ -26,6 +27,21 @@ pub struct Generated {
     pub release_tries: u32,
     pub generation: GenerationOutcome,
     pub keel: KeelGeometry,
+    /// Every key of the scenario the rubble formed with, dotted (`rubble.release_speed_m_s`)
+    /// with its value as TOML writes it, but `name` and `rubble.seed`: rubbles with equal
+    /// settings differ only in their random draws.
+    pub settings: Vec<(String, String)>,
+}
+
+/// The keys of a TOML table, dotted, with their values as TOML writes them.
+fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<(String, String)>) {
+    for (k, v) in t {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        match v {
+            toml::Value::Table(sub) => flatten(&key, sub, out),
+            other => out.push((key, other.to_string())),
+        }
+    }
 }
 
 /// The folder a rubble entry is generated in (for a given rubble, the folder it was saved in).
@@ -59,6 +75,10 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
     let scen = RunFolder::new(dir).scenario();
     let text = std::fs::read_to_string(&scen).map_err(|e| format!("{}: {e}", scen.display()))?;
     let sc = Scenario::parse(&text, &scen.display().to_string()).map_err(|e| e.to_string())?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| format!("{}: {e}", scen.display()))?;
+    let mut settings = Vec::new();
+    flatten("", &table, &mut settings);
+    settings.retain(|(k, _)| k != "name" && k != "rubble.seed");
     let d = crate::dynamics::Numerics::default();
     let rubble = sc.rubble.as_ref();
     Ok(Some(Generated {
@@ -74,6 +94,7 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
             .unwrap_or(crate::scene::rubble::DEFAULT_RELEASE_TRIES),
         generation,
         keel,
+        settings,
     }))
 }
 
@@ -99,13 +120,18 @@ pub fn run(
         if let Some(g) = read(&dir, &r.name)? {
             done.push(g);
         }
-        write(base, m, &done, command_manifest)?;
+        let _writing = super::results_lock(base, m)?;
+        write_results(base, m, &done)?;
+        match m.report.as_str() {
+            "porosity" => super::porosity_report::write(base, m, &done, command_manifest),
+            _ => write(base, m, &done, command_manifest),
+        }?;
     }
     Ok(done)
 }
 
-fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) -> Result<(), String> {
-    let _writing = super::results_lock(root, m)?;
+/// `<root>/<name>_results.csv`: one row per generated rubble.
+fn write_results(root: &Path, m: &Manifest, rows: &[Generated]) -> Result<(), String> {
     let csv_path = root.join(format!("{}_results.csv", m.name));
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
@@ -145,8 +171,10 @@ fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) 
         .map_err(|e| e.to_string())?;
     }
     let bytes = w.into_inner().map_err(|e| format!("{}: {e}", csv_path.display()))?;
-    crate::checkpoint::write_file_whole(&csv_path, bytes)?;
+    crate::checkpoint::write_file_whole(&csv_path, bytes)
+}
 
+fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &str) -> Result<(), String> {
     let mut md = String::new();
     let _ = writeln!(md, "# Generated rubbles\n");
     let _ = writeln!(
