@@ -103,6 +103,8 @@ pub struct MultipleFit {
     pub coefficients: Vec<f64>,
     /// t₀.₉₇₅(n − p) · se(bⱼ), se² the diagonal of σ̂² (XᵀX)⁻¹ with σ̂² = SS_res / (n − p).
     pub ci: Vec<f64>,
+    /// R² = 1 − SS_res / SS_tot (NaN if every y is equal).
+    pub r2: f64,
     pub n: usize,
 }
 
@@ -123,9 +125,12 @@ pub fn multiple_fit(x: &[Vec<f64>], y: &[f64]) -> Option<MultipleFit> {
     let residual = &y - &design * &b;
     let sigma2 = residual.norm_squared() / (n - p) as f64;
     let t = t975(n - p);
+    let mean = y.mean();
+    let ss_tot: f64 = y.iter().map(|v| (v - mean).powi(2)).sum();
     Some(MultipleFit {
         coefficients: b.iter().copied().collect(),
         ci: (0..p).map(|j| t * (sigma2 * normal_inv[(j, j)]).sqrt()).collect(),
+        r2: if ss_tot > 0.0 { 1.0 - residual.norm_squared() / ss_tot } else { f64::NAN },
         n,
     })
 }
@@ -195,6 +200,9 @@ mod tests {
         let t2 = t975(2);
         assert!((f.ci[1] - t2 * 0.02f64.sqrt()).abs() < 1e-12);
         assert!((f.ci[0] - t2 * (0.1 * (0.25 + 0.45f64)).sqrt()).abs() < 1e-12);
+        // R² = 1 − SS_res / SS_tot = 1 − 0.2 / 2, as the line's own.
+        let line = linear_fit(&[(0.0, 0.0), (1.0, 1.0), (2.0, 1.0), (3.0, 2.0)]).unwrap();
+        assert!((f.r2 - 0.9).abs() < 1e-12 && (f.r2 - line.r2).abs() < 1e-12);
         // On the plane y = 1 + 2 a − 3 b: exact coefficients, zero intervals.
         let x: Vec<Vec<f64>> = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (2.0, 1.0)]
             .iter()

@@ -28,8 +28,9 @@ pub struct Generated {
     pub generation: GenerationOutcome,
     pub keel: KeelGeometry,
     /// Every key of the scenario the rubble formed with, dotted (`rubble.release_speed_m_s`)
-    /// with its value as TOML writes it, but `name` and `rubble.seed`: rubbles with equal
-    /// settings differ only in their random draws.
+    /// with its value as TOML writes it, but `name`, `rubble.seed` and the tables that do not
+    /// act on a generation (`[punch]`, `[rapier]`, `[bonds]`): rubbles with equal settings
+    /// differ only in their random draws.
     pub settings: Vec<(String, String)>,
 }
 
@@ -78,7 +79,9 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
     let table: toml::Table = toml::from_str(&text).map_err(|e| format!("{}: {e}", scen.display()))?;
     let mut settings = Vec::new();
     flatten("", &table, &mut settings);
-    settings.retain(|(k, _)| k != "name" && k != "rubble.seed");
+    settings.retain(|(k, _)| {
+        k != "name" && k != "rubble.seed" && !["punch.", "rapier.", "bonds."].iter().any(|p| k.starts_with(p))
+    });
     let d = crate::dynamics::Numerics::default();
     let rubble = sc.rubble.as_ref();
     Ok(Some(Generated {

@@ -3,7 +3,7 @@
 use super::{write_svg, Finished, Manifest, Run};
 use crate::analysis;
 use crate::figure::{self, fixed, Series};
-use crate::stats::{linear_fit, LinearFit};
+use crate::stats::{linear_fit, multiple_fit, LinearFit, MultipleFit};
 use crate::sweep::signed;
 use crate::sweep::table2_report as t2;
 use std::fmt::Write as _;
@@ -192,5 +192,49 @@ pub(super) fn section(md: &mut String, root: &Path, m: &Manifest, mus: &[f64], b
         fits_text(&all_fits, "τ_δ0", "η"),
         fits_text(&mixed_fits, "τ_δ0", "η")
     );
+    let _ = writeln!(md, "{}\n", porosity_and_depth(base, mus));
     Ok(())
+}
+
+/// "b (95 % CI lo … hi)" for coefficient `j` of a fit.
+fn coefficient(fit: &MultipleFit, j: usize) -> String {
+    let (b, ci) = (fit.coefficients[j], fit.ci[j]);
+    format!("{} (95 % CI {} … {})", signed(b, 2), signed(b - ci, 2), signed(b + ci, 2))
+}
+
+/// The slope of τ_δ0 on η with its confidence interval, alone and beside h_δ0 as a second
+/// regressor (deeper rubbles came out more porous, and τ_δ0 rises with h_δ0, so the line on η
+/// alone mixes the two), per μ over every rubble.
+fn porosity_and_depth(base: &[&Run], mus: &[f64]) -> String {
+    let per_mu: Vec<String> = mus
+        .iter()
+        .map(|&mu| {
+            let runs: Vec<(f64, f64, f64)> = base
+                .iter()
+                .filter(|r| r.mu() == mu)
+                .filter_map(|r| Some((r.common.summary.porosity, r.common.summary.h_delta0_m, r.tau()? / 1e3)))
+                .collect();
+            let tau: Vec<f64> = runs.iter().map(|r| r.2).collect();
+            let alone = multiple_fit(&runs.iter().map(|r| vec![r.0]).collect::<Vec<_>>(), &tau);
+            let both = multiple_fit(&runs.iter().map(|r| vec![r.0, r.1]).collect::<Vec<_>>(), &tau);
+            match (alone, both) {
+                (Some(a), Some(b)) => format!(
+                    "μ = {mu} ({} runs): on η alone b = {} kPa (R² = {:.2}); with h_δ0, b = {} kPa and c = {} kPa/m (R² = {:.2})",
+                    a.n,
+                    coefficient(&a, 1),
+                    a.r2,
+                    coefficient(&b, 1),
+                    coefficient(&b, 2),
+                    b.r2
+                ),
+                _ => format!("μ = {mu}: too few runs ({}) for the fit with two regressors", runs.len()),
+            }
+        })
+        .collect();
+    format!(
+        "τ_δ0 (kPa) on η with the keel's depth beside it, τ_δ0 = a + b η + c h_δ0, every rubble, \
+         least squares with 95 % CIs (Student's t, n − p degrees of freedom for p coefficients); \
+         a coefficient whose CI excludes zero is resolved against the scatter: {}.",
+        per_mu.join("; ")
+    )
 }
