@@ -24,6 +24,17 @@ pub struct GenerationSettings {
     pub dt: Option<f64>,
     /// Re-settling time with the scenario's numerics after generation-only numerics (s).
     pub resettle: f64,
+    /// Compact the formed rubble to this porosity (`experiment::compaction`); None: keep it
+    /// as it formed.
+    #[serde(default)]
+    pub target_porosity: Option<TargetPorosity>,
+}
+
+/// A porosity η to compact a formed rubble to, and how near is near enough (both –).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetPorosity {
+    pub porosity: f64,
+    pub tolerance: f64,
 }
 
 /// How the punch runs and what it records.

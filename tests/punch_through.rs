@@ -470,3 +470,56 @@ fn a_saved_rubble_is_punched_with_the_scenario_s_sheet_friction_and_indenter_spe
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// `rubble.target_porosity`: the quick scene's rubble formed at μ = 0.3 (η ≈ 0.46) is
+/// compacted to η = 0.42 by forming it again at lower μ; the rubble saved is the compacted
+/// one, at rest at the μ of its last step, and its keel is measured on it. A target looser
+/// than the rubble as formed stops the run naming both; one outside the range the mode
+/// accepts is refused before any step.
+#[test]
+fn a_rubble_is_compacted_to_its_target_porosity_or_the_target_refused() {
+    let quick = include_str!("../scenarios/quick.toml");
+    assert!(quick.contains("settle_speed_m_s = 0.01") && quick.contains("max_duration_s = 30.0"));
+    let text = |target: f64| {
+        quick
+            .replace(
+                "[rubble]\n",
+                &format!("[rubble]\nrelease_tries = 20000\ndt_s = 4.0e-4\ntarget_porosity = {target}\nporosity_tolerance = 0.015\n"),
+            )
+            .replace("settle_speed_m_s = 0.01", "settle_speed_m_s = 0.02")
+            .replace("max_duration_s = 30.0", "max_duration_s = 15.0")
+    };
+    let dir = tmp("compaction");
+    let rec = experiment::start(&text(0.42), "quick", Plan::Generate, &dir, &Control::default()).unwrap();
+    let c = rec.compaction.expect("a compaction record");
+    assert!(c.formed_porosity > 0.42 + 0.015, "formed at η = {}", c.formed_porosity);
+    assert!(!c.steps.is_empty() && c.steps.iter().all(|s| s.friction < c.formed_friction));
+    assert!((c.porosity - 0.42).abs() <= 0.015, "compacted to η = {}", c.porosity);
+    assert_eq!(rec.keel.unwrap().porosity, c.porosity);
+    let saved = keelsim::checkpoint::SavedState::load(&dir.join("rubble.json")).unwrap();
+    assert_eq!(saved.numerics.friction, c.friction);
+    assert_eq!(c.friction, c.steps.last().unwrap().friction);
+
+    // Looser than formed (the tiny rubble, a layer or two, forms at η ≈ 0.15): refused once
+    // the rubble has formed, naming what it formed at.
+    let loose = TINY.replace("[rubble]\n", "[rubble]\ntarget_porosity = 0.5\n");
+    let e = experiment::start(&loose, "tiny", Plan::Generate, &tmp("compaction_loose"), &Control::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("rubble.target_porosity = 0.5:") && e.contains("already denser than the target") && e.contains("numerics.friction"),
+        "{e}"
+    );
+    // Outside the range compaction reaches: refused before any step.
+    let (lo, hi) = keelsim::scenario::REACHABLE_POROSITY;
+    let e = experiment::start(&text(hi + 0.05), "quick", Plan::Generate, &tmp("compaction_far"), &Control::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("rubble.target_porosity") && e.contains(&format!("[{lo}, {hi}]")),
+        "{e}"
+    );
+    for d in [dir, tmp("compaction_loose"), tmp("compaction_far")] {
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

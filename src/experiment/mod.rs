@@ -6,6 +6,7 @@
 //! engine, or by the rapier model of [`crosscheck`]), and what they share, [`phase`] (run
 //! control, checkpoints), with the [`record`]s they keep below them all.
 
+pub mod compaction;
 pub mod crosscheck;
 pub mod generation;
 pub mod phase;
@@ -112,7 +113,8 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
             s.step
         );
     }
-    if saved.is_none() && !checkpoint::exists(&settle_ckpt) {
+    let compacting = record.generation.is_none() && checkpoint::exists(&compaction::formed_rubble(dir));
+    if saved.is_none() && !checkpoint::exists(&settle_ckpt) && !compacting {
         let phase = if matches!(plan, Plan::Generate | Plan::Full) && record.generation.is_none() {
             "generation"
         } else {
@@ -120,6 +122,12 @@ pub fn resume(dir: &Path, ctl: &Control) -> Result<ExperimentRecord, ExperimentE
         };
         eprintln!(
             "keelsim: {} holds no checkpoint (the run stopped before its first one): the {phase} starts again from its beginning",
+            dir.display()
+        );
+    }
+    if compacting {
+        eprintln!(
+            "keelsim: resuming the compaction of {} to rubble.target_porosity: its finished steps are kept",
             dir.display()
         );
     }
@@ -283,20 +291,56 @@ fn continue_plan(
 
     // Phase 1: generation.
     if let (Plan::Generate | Plan::Full, None, Some(g)) = (plan, &record.generation, &setup.generation) {
-        let (mut world, resume_progress) = if in_phase("generation") {
-            (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
-        } else {
-            let w = setup.build()?;
-            if matches!(plan, Plan::Full) {
-                setup.check_reach(&w)?;
-            }
-            (w, None)
+        // A compaction under way formed its rubble already (`compaction::keep_formed`).
+        let formed = match g.target_porosity {
+            Some(_) => compaction::formed(dir)?,
+            None => None,
         };
-        for w in &world.warnings {
-            eprintln!("keelsim: {w}");
+        let (mut world, out) = match formed {
+            Some(formed) => formed,
+            None => {
+                let (mut world, resume_progress) = if in_phase("generation") {
+                    (saved.as_ref().unwrap().restore().map_err(other)?, progress.clone())
+                } else {
+                    let w = setup.build()?;
+                    if matches!(plan, Plan::Full) {
+                        setup.check_reach(&w)?;
+                    }
+                    (w, None)
+                };
+                for w in &world.warnings {
+                    eprintln!("keelsim: {w}");
+                }
+                let out = generate(&mut world, g, dir, ctl, resume_progress.as_ref())?;
+                warn_unsettled("generation", "the rubble is saved as it is", g, &out);
+                (world, out)
+            }
+        };
+        if let Some(target) = &g.target_porosity {
+            let scene = setup
+                .keel_scene
+                .as_ref()
+                .ok_or_else(|| other(format!("{name}: rubble.target_porosity needs a [pool] and an [indenter]")))?;
+            compaction::keep_formed(dir)?;
+            let (compacted, done) = compaction::compact(target, scene, g, dir, ctl)?;
+            world = compacted;
+            SavedState::capture(&world, "rubble", serde_json::to_value(&out).map_err(other)?)
+                .save(&rubble_path)
+                .map_err(other)?;
+            crate::output::write_vtk_mesh(&dir.join("rubble.vtk"), &world, None, None).map_err(other)?;
+            if !ctl.progress {
+                eprintln!(
+                    "keelsim: compacted to η = {:.3} (target {} ± {}) in {} step{}: the rubble is at rest at μ = {}",
+                    done.porosity,
+                    done.target_porosity,
+                    done.tolerance,
+                    done.steps.len(),
+                    if done.steps.len() == 1 { "" } else { "s" },
+                    done.friction
+                );
+            }
+            record.compaction = Some(done);
         }
-        let out = generate(&mut world, g, dir, ctl, resume_progress.as_ref())?;
-        warn_unsettled("generation", "the rubble is saved as it is", g, &out);
         record.generation = Some(out);
         record.rubble = Some(rubble_path.clone());
         record.keel = setup

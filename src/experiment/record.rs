@@ -2,7 +2,7 @@
 //! `plan.json`), what each phase did ([`GenerationOutcome`], [`PunchOutcome`]), the punch's
 //! running sums that a checkpoint carries ([`PunchAccumulator`]), and the run's whole record
 //! ([`ExperimentRecord`], `experiment.json`). They sit below the phases and the run folder, which read them, and
-//! import nothing of the experiment.
+//! import nothing of the experiment but the compaction's record.
 
 use crate::dynamics::Numerics;
 use serde::{Deserialize, Serialize};
@@ -44,6 +44,9 @@ pub struct ExperimentRecord {
     /// punch's rubble is then `<run>/settle/rubble.json`.
     #[serde(default)]
     pub settle: Option<GenerationOutcome>,
+    /// The compaction to `rubble.target_porosity`, when the scenario asks for one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compaction: Option<super::compaction::Compaction>,
 }
 
 /// Outcome of a generation.

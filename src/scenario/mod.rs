@@ -10,7 +10,7 @@ use crate::dynamics::{Numerics, Physics};
 use crate::geometry::BlockShape;
 use crate::scene::rubble::{layout, RubbleSpec};
 use crate::scene::{Boundary, BoundaryKind, IndenterMotion, Rig};
-use crate::settings::GenerationSettings;
+use crate::settings::{GenerationSettings, TargetPorosity};
 use crate::settings::PunchSettings;
 use crate::world::{BlockInit, SetupError, World};
 use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
@@ -63,6 +63,12 @@ pub struct RunSettings {
 /// block takes about `BYTES_PER_BLOCK` of memory and `STEP_S_PER_BLOCK` of wall time per
 /// step, so 200 000 blocks hold about 4 GB and step in about 1.2 s.
 pub const MAX_BLOCKS: usize = 200_000;
+
+/// The porosities `rubble.target_porosity` accepts (–): from 0.30, below the densest keels
+/// measured in the field (0.31), to 0.55, above the loosest rubble formed here (0.51 at
+/// μ = 0.3, validation/porosity.md). A target inside that the compaction does not reach stops
+/// the run, naming the porosity of each state it tried.
+pub const REACHABLE_POROSITY: (f64, f64) = (0.30, 0.55);
 /// Memory per block of a running scene (bytes; 39 MB resident for the 2149-block detailed
 /// case).
 pub const BYTES_PER_BLOCK: f64 = 18e3;
@@ -777,6 +783,38 @@ impl Scenario {
                 None => None,
             },
             resettle: c.non_negative("rubble.resettle_s", r.resettle_s.unwrap_or(0.5))?,
+            target_porosity: match (r.target_porosity, r.porosity_tolerance) {
+                (None, None) => None,
+                (None, Some(t)) => {
+                    return Err(c.err(
+                        "rubble.porosity_tolerance",
+                        t,
+                        "is the tolerance of rubble.target_porosity, which is not set",
+                    ))
+                }
+                (Some(eta), tol) => {
+                    let (lo, hi) = REACHABLE_POROSITY;
+                    if !(eta.is_finite() && (lo..=hi).contains(&eta)) {
+                        return Err(c.err(
+                            "rubble.target_porosity",
+                            eta,
+                            &format!("must be in [{lo}, {hi}], from below the densest field keels to above the loosest rubble formed at μ = 0.3"),
+                        ));
+                    }
+                    let tolerance = tol.unwrap_or(0.01);
+                    if !(tolerance.is_finite() && tolerance > 0.0 && tolerance <= 0.05) {
+                        return Err(c.err("rubble.porosity_tolerance", tolerance, "must be in (0, 0.05]"));
+                    }
+                    if self.pool.is_none() || self.indenter.is_none() {
+                        return Err(c.err(
+                            "rubble.target_porosity",
+                            eta,
+                            "needs a [pool] and an [indenter] to measure the keel's porosity by (method §4)",
+                        ));
+                    }
+                    Some(TargetPorosity { porosity: eta, tolerance })
+                }
+            },
         };
         Ok(Some((spec, g)))
     }

@@ -94,6 +94,14 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &s
          percent for the same work.\n",
         m.name
     );
+    if rows.len() < m.rubbles.len() {
+        let _ = writeln!(
+            md,
+            "{} of the manifest's {} rubbles are generated so far; the others are not in the tables below.\n",
+            rows.len(),
+            m.rubbles.len()
+        );
+    }
     if rows.is_empty() {
         let _ = writeln!(md, "No rubble is generated yet.");
         return crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md);
