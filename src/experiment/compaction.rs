@@ -113,7 +113,7 @@ fn step_dir(dir: &Path, k: usize) -> PathBuf {
 
 /// The rubble as formed that a compaction in `dir` keeps (it exists once one has started).
 pub fn formed_rubble(dir: &Path) -> PathBuf {
-    RunFolder::new(&formed_dir(dir)).rubble()
+    RunFolder::new(formed_dir(dir)).rubble()
 }
 
 /// Keeps a copy of the rubble the generation saved in `dir` as the compaction's formed state
@@ -155,8 +155,8 @@ pub fn compact(
     let formed = (formed_world.numerics.friction, keel_of(&formed_world, scene).porosity);
     let state = |from: Option<usize>| -> Result<World, PhaseError> {
         let path = match from {
-            None => RunFolder::new(&formed_dir(dir)).rubble(),
-            Some(k) => RunFolder::new(&step_dir(dir, k)).rubble(),
+            None => RunFolder::new(formed_dir(dir)).rubble(),
+            Some(k) => RunFolder::new(step_dir(dir, k)).rubble(),
         };
         SavedState::load(&path).and_then(|s| s.restore()).map_err(PhaseError::Io)
     };
@@ -189,8 +189,8 @@ pub fn compact(
                     .chain(steps.iter().map(|s| format!("μ = {}: {:.3}", s.friction, s.porosity)))
                     .collect();
                 let kept = closest.map_or_else(
-                    || RunFolder::new(&formed_dir(dir)).rubble(),
-                    |k| RunFolder::new(&step_dir(dir, k)).rubble(),
+                    || RunFolder::new(formed_dir(dir)).rubble(),
+                    |k| RunFolder::new(step_dir(dir, k)).rubble(),
                 );
                 return Err(io(format!(
                     "rubble.target_porosity = {} ± {} not reached by forming the rubble again at lower μ ({}); the closest rubble is {}",
@@ -225,14 +225,8 @@ pub fn compact(
                             sdir.display()
                         );
                     }
-                    let outcome = generate(&mut w, g, &sdir, ctl, progress.as_ref()).map_err(|e| match e {
-                        PhaseError::Interrupted { time, checkpoint, .. } => PhaseError::Interrupted {
-                            time,
-                            checkpoint,
-                            dir: dir.to_path_buf(),
-                        },
-                        e => e,
-                    })?;
+                    let outcome =
+                        generate(&mut w, g, &sdir, ctl, progress.as_ref()).map_err(|e| e.resumed_from(dir))?;
                     (w, outcome)
                 };
                 steps.push(CompactionStep {

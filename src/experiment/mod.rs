@@ -240,14 +240,7 @@ fn settle_at_punch_friction(
         }
         (fresh, None)
     };
-    let out = generate(&mut world, g, &settle_dir, ctl, progress.as_ref()).map_err(|e| match e {
-        PhaseError::Interrupted { time, checkpoint, .. } => PhaseError::Interrupted {
-            time,
-            checkpoint,
-            dir: dir.to_path_buf(),
-        },
-        e => e,
-    })?;
+    let out = generate(&mut world, g, &settle_dir, ctl, progress.as_ref()).map_err(|e| e.resumed_from(dir))?;
     warn_unsettled(
         "the re-settle before the punch",
         "the punch starts from the rubble as it is",

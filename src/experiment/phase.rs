@@ -150,6 +150,21 @@ pub enum PhaseError {
     },
 }
 
+impl PhaseError {
+    /// The error of a phase run in a sub-folder of run folder `dir` (a re-settle, a
+    /// compaction step): an interruption is resumed from `dir`, so it names that.
+    pub fn resumed_from(self, dir: &Path) -> PhaseError {
+        match self {
+            PhaseError::Interrupted { time, checkpoint, .. } => PhaseError::Interrupted {
+                time,
+                checkpoint,
+                dir: dir.to_path_buf(),
+            },
+            e => e,
+        }
+    }
+}
+
 /// Where an unstable run's last checkpoint is, naming only a file that exists.
 fn last_checkpoint(dir: &Path) -> String {
     let path = RunFolder::new(dir).checkpoint();
