@@ -130,7 +130,11 @@ pub fn multiple_fit(x: &[Vec<f64>], y: &[f64]) -> Option<MultipleFit> {
     Some(MultipleFit {
         coefficients: b.iter().copied().collect(),
         ci: (0..p).map(|j| t * (sigma2 * normal_inv[(j, j)]).sqrt()).collect(),
-        r2: if ss_tot > 0.0 { 1.0 - residual.norm_squared() / ss_tot } else { f64::NAN },
+        r2: if ss_tot > 0.0 {
+            1.0 - residual.norm_squared() / ss_tot
+        } else {
+            f64::NAN
+        },
         n,
     })
 }

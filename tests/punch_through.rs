@@ -503,18 +503,32 @@ fn a_rubble_is_compacted_to_its_target_porosity_or_the_target_refused() {
     // Looser than formed (the tiny rubble, a layer or two, forms at η ≈ 0.15): refused once
     // the rubble has formed, naming what it formed at.
     let loose = TINY.replace("[rubble]\n", "[rubble]\ntarget_porosity = 0.5\n");
-    let e = experiment::start(&loose, "tiny", Plan::Generate, &tmp("compaction_loose"), &Control::default())
-        .unwrap_err()
-        .to_string();
+    let e = experiment::start(
+        &loose,
+        "tiny",
+        Plan::Generate,
+        &tmp("compaction_loose"),
+        &Control::default(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
-        e.contains("rubble.target_porosity = 0.5:") && e.contains("already denser than the target") && e.contains("numerics.friction"),
+        e.contains("rubble.target_porosity = 0.5:")
+            && e.contains("already denser than the target")
+            && e.contains("numerics.friction"),
         "{e}"
     );
     // Outside the range compaction reaches: refused before any step.
     let (lo, hi) = keelsim::scenario::REACHABLE_POROSITY;
-    let e = experiment::start(&text(hi + 0.05), "quick", Plan::Generate, &tmp("compaction_far"), &Control::default())
-        .unwrap_err()
-        .to_string();
+    let e = experiment::start(
+        &text(hi + 0.05),
+        "quick",
+        Plan::Generate,
+        &tmp("compaction_far"),
+        &Control::default(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         e.contains("rubble.target_porosity") && e.contains(&format!("[{lo}, {hi}]")),
         "{e}"

@@ -232,11 +232,32 @@ fn the_fine_keel_bottom_record_defaults_to_250_mm_and_refuses_a_span_past_the_tr
     assert_eq!((p.bottom_profile_interval, p.bottom_profile_until), (0.01, 0.25));
     let p = settings("delta_max_m = 0.1\nfield_deltas_m = [0.1]").unwrap().unwrap();
     assert_eq!(p.bottom_profile_until, 0.1);
-    assert_eq!(settings("bottom_profile_until_m = 0.0").unwrap().unwrap().bottom_profile_until, 0.0);
+    assert_eq!(
+        settings("bottom_profile_until_m = 0.0")
+            .unwrap()
+            .unwrap()
+            .bottom_profile_until,
+        0.0
+    );
     for (keys, key, value, allowed) in [
-        ("bottom_profile_until_m = 0.8", "punch.bottom_profile_until_m", "0.8", "[0, delta_max_m = 0.7]"),
-        ("bottom_profile_until_m = -0.1", "punch.bottom_profile_until_m", "-0.1", "[0, delta_max_m"),
-        ("bottom_profile_interval_m = 0.0", "punch.bottom_profile_interval_m", "0", "> 0"),
+        (
+            "bottom_profile_until_m = 0.8",
+            "punch.bottom_profile_until_m",
+            "0.8",
+            "[0, delta_max_m = 0.7]",
+        ),
+        (
+            "bottom_profile_until_m = -0.1",
+            "punch.bottom_profile_until_m",
+            "-0.1",
+            "[0, delta_max_m",
+        ),
+        (
+            "bottom_profile_interval_m = 0.0",
+            "punch.bottom_profile_interval_m",
+            "0",
+            "> 0",
+        ),
     ] {
         let e = settings(keys).unwrap_err().to_string();
         assert!(

@@ -840,7 +840,10 @@ fn study_sweep_reports_the_whole_study_on_tiny_rubbles() {
     );
     // The start of the failure from every run's fine keel-bottom record (10, 20, 30 mm):
     // v_b never reaches v_t = 100 mm this early, so α_t is nowhere defined.
-    let start = md.split("## The start of the failure").nth(1).unwrap_or_else(|| panic!("{md}"));
+    let start = md
+        .split("## The start of the failure")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{md}"));
     assert!(start.contains("of 7 runs (variant base)"), "{start}");
     assert!(
         start.contains("μ = 0.1: not within 30 mm; μ = 0.3: not within 30 mm; μ = 0.6: not within 30 mm"),

@@ -100,7 +100,10 @@ pub fn next_step(target: &TargetPorosity, formed: (f64, f64), steps: &[(f64, f64
         None if loose.1 <= SMALLEST_HALVED_FRICTION => 0.0,
         None => 0.5 * loose.1,
     };
-    Next::Step { friction, from: loose.0 }
+    Next::Step {
+        friction,
+        from: loose.0,
+    }
 }
 
 /// The folder of the rubble as formed, and of step `k`.
@@ -158,7 +161,9 @@ pub fn compact(
             None => RunFolder::new(formed_dir(dir)).rubble(),
             Some(k) => RunFolder::new(step_dir(dir, k)).rubble(),
         };
-        SavedState::load(&path).and_then(|s| s.restore()).map_err(PhaseError::Io)
+        SavedState::load(&path)
+            .and_then(|s| s.restore())
+            .map_err(PhaseError::Io)
     };
     let mut steps: Vec<CompactionStep> = Vec::new();
     loop {
@@ -253,18 +258,27 @@ mod tests {
         // Formed at μ = 0.3 with η = 0.50: half the μ from the formed rubble.
         assert_eq!(
             next_step(&T, (0.3, 0.50), &[]),
-            Next::Step { friction: 0.15, from: None }
+            Next::Step {
+                friction: 0.15,
+                from: None
+            }
         );
         // Still loose at 0.15: half again, from step 0.
         assert_eq!(
             next_step(&T, (0.3, 0.50), &[(0.15, 0.45)]),
-            Next::Step { friction: 0.075, from: Some(0) }
+            Next::Step {
+                friction: 0.075,
+                from: Some(0)
+            }
         );
         // Too dense at 0.075: the middle of 0.075 … 0.15, from step 0 (the loosest too-loose
         // state of least μ).
         assert_eq!(
             next_step(&T, (0.3, 0.50), &[(0.15, 0.45), (0.075, 0.37)]),
-            Next::Step { friction: 0.5 * (0.15 + 0.075), from: Some(0) }
+            Next::Step {
+                friction: 0.5 * (0.15 + 0.075),
+                from: Some(0)
+            }
         );
         // Within the tolerance: kept.
         assert_eq!(
@@ -282,7 +296,10 @@ mod tests {
         let steps = [(0.15, 0.47), (0.075, 0.45), (0.0375, 0.44), (0.01875, 0.43)];
         assert_eq!(
             next_step(&T, (0.3, 0.50), &steps),
-            Next::Step { friction: 0.0, from: Some(3) }
+            Next::Step {
+                friction: 0.0,
+                from: Some(3)
+            }
         );
         let mut at_zero = steps.to_vec();
         at_zero.push((0.0, 0.425));

@@ -310,10 +310,11 @@ fn continue_plan(
             }
         };
         if let Some(target) = &g.target_porosity {
-            let scene = setup
-                .keel_scene
-                .as_ref()
-                .ok_or_else(|| other(format!("{name}: rubble.target_porosity needs a [pool] and an [indenter]")))?;
+            let scene = setup.keel_scene.as_ref().ok_or_else(|| {
+                other(format!(
+                    "{name}: rubble.target_porosity needs a [pool] and an [indenter]"
+                ))
+            })?;
             compaction::keep_formed(dir)?;
             let (compacted, done) = compaction::compact(target, scene, g, dir, ctl)?;
             world = compacted;

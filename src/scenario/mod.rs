@@ -10,8 +10,8 @@ use crate::dynamics::{Numerics, Physics};
 use crate::geometry::BlockShape;
 use crate::scene::rubble::{layout, RubbleSpec};
 use crate::scene::{Boundary, BoundaryKind, IndenterMotion, Rig};
-use crate::settings::{GenerationSettings, TargetPorosity};
 use crate::settings::PunchSettings;
+use crate::settings::{GenerationSettings, TargetPorosity};
 use crate::world::{BlockInit, SetupError, World};
 use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -812,7 +812,10 @@ impl Scenario {
                             "needs a [pool] and an [indenter] to measure the keel's porosity by (method §4)",
                         ));
                     }
-                    Some(TargetPorosity { porosity: eta, tolerance })
+                    Some(TargetPorosity {
+                        porosity: eta,
+                        tolerance,
+                    })
                 }
             },
         };
@@ -853,8 +856,10 @@ impl Scenario {
         }
         let mut field_deltas = field_deltas;
         field_deltas.sort_by(f64::total_cmp);
-        let bottom_profile_interval =
-            c.positive("punch.bottom_profile_interval_m", p.bottom_profile_interval_m.unwrap_or(0.01))?;
+        let bottom_profile_interval = c.positive(
+            "punch.bottom_profile_interval_m",
+            p.bottom_profile_interval_m.unwrap_or(0.01),
+        )?;
         let bottom_profile_until = match p.bottom_profile_until_m {
             None => delta_max.min(0.25),
             Some(u) if u.is_finite() && (0.0..=delta_max).contains(&u) => u,

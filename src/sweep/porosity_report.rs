@@ -39,12 +39,18 @@ impl Group<'_> {
 
 /// A rubble's value of `key`, "–" when its scenario does not set it.
 fn value_of<'a>(g: &'a Generated, key: &str) -> &'a str {
-    g.settings.iter().find(|(k, _)| k == key).map_or("–", |(_, v)| v.as_str())
+    g.settings
+        .iter()
+        .find(|(k, _)| k == key)
+        .map_or("–", |(_, v)| v.as_str())
 }
 
 /// The keys whose values differ between some of the rubbles (the seed excluded), sorted.
 fn varied_keys(rows: &[Generated]) -> Vec<String> {
-    let keys: BTreeSet<&str> = rows.iter().flat_map(|g| g.settings.iter().map(|(k, _)| k.as_str())).collect();
+    let keys: BTreeSet<&str> = rows
+        .iter()
+        .flat_map(|g| g.settings.iter().map(|(k, _)| k.as_str()))
+        .collect();
     keys.into_iter()
         .filter(|k| rows.iter().any(|g| value_of(g, k) != value_of(&rows[0], k)))
         .map(str::to_string)
@@ -124,7 +130,11 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &s
             g.label(),
             g.rubbles.len(),
             mean_pm(&eta, 3),
-            if ci.is_finite() { format!("± {ci:.3}") } else { "–".into() },
+            if ci.is_finite() {
+                format!("± {ci:.3}")
+            } else {
+                "–".into()
+            },
             mean_pm(&g.col(&|r| r.keel.h_m), 2),
             mean_pm(&g.col(&|r| r.keel.blocks as f64), 0),
             mean_pm(&g.col(&|r| r.generation.steps as f64), 0),
@@ -133,7 +143,11 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &s
     }
     let mean_eta = |g: &Group| mean_sd_ci(&g.col(&|r| r.keel.porosity)).0;
     let by_eta = |a: &&Group, b: &&Group| mean_eta(a).total_cmp(&mean_eta(b));
-    if let (Some(lo), Some(hi), true) = (groups.iter().min_by(by_eta), groups.iter().max_by(by_eta), groups.len() > 1) {
+    if let (Some(lo), Some(hi), true) = (
+        groups.iter().min_by(by_eta),
+        groups.iter().max_by(by_eta),
+        groups.len() > 1,
+    ) {
         let _ = writeln!(
             md,
             "\nThe group means of η range from {:.3} ({}) to {:.3} ({}).\n",
@@ -158,7 +172,14 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &s
         let mut points: Vec<(String, &Group)> = groups
             .iter()
             .filter(|g| g.changes.is_empty() || (g.changes.len() == 1 && g.changes[0].0 == key))
-            .map(|g| (g.changes.first().map_or_else(|| value_of(g.rubbles[0], key).to_string(), |c| c.1.clone()), g))
+            .map(|g| {
+                (
+                    g.changes
+                        .first()
+                        .map_or_else(|| value_of(g.rubbles[0], key).to_string(), |c| c.1.clone()),
+                    g,
+                )
+            })
             .collect();
         // Numeric values in order, the others (true/false, "–" for a default) after them.
         points.sort_by(|a, b| match (a.0.parse::<f64>(), b.0.parse::<f64>()) {
@@ -212,7 +233,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &s
     }
 
     let _ = writeln!(md, "## Every rubble\n");
-    let _ = writeln!(md, "| rubble | setting | seed | blocks | simulated (s) | steps | wall (min) | settled | h (m) | h_δ0 (m) | η |");
+    let _ = writeln!(
+        md,
+        "| rubble | setting | seed | blocks | simulated (s) | steps | wall (min) | settled | h (m) | h_δ0 (m) | η |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
     for g in &groups {
         for r in &g.rubbles {

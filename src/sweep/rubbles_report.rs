@@ -37,7 +37,11 @@ pub struct Generated {
 /// The keys of a TOML table, dotted, with their values as TOML writes them.
 fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<(String, String)>) {
     for (k, v) in t {
-        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
         match v {
             toml::Value::Table(sub) => flatten(&key, sub, out),
             other => out.push((key, other.to_string())),

@@ -39,14 +39,18 @@ pub(super) fn section(md: &mut String, root: &Path, m: &Manifest, runs: &[&Finis
     let mut one: BTreeMap<(&str, u64), &Finished> = BTreeMap::new();
     for &r in runs {
         if RunFolder::new(&r.case.dir).bottom_fine_csv().exists() {
-            let e = one.entry((r.case.rubble.as_str(), r.case.friction.to_bits())).or_insert(r);
+            let e = one
+                .entry((r.case.rubble.as_str(), r.case.friction.to_bits()))
+                .or_insert(r);
             if r.case.variant == "base" {
                 *e = r;
             }
         }
     }
-    let recorded: Vec<(&Finished, BTreeMap<i64, Option<f64>>)> =
-        one.into_values().filter_map(|r| alpha_by_delta(r).map(|a| (r, a))).collect();
+    let recorded: Vec<(&Finished, BTreeMap<i64, Option<f64>>)> = one
+        .into_values()
+        .filter_map(|r| alpha_by_delta(r).map(|a| (r, a)))
+        .collect();
     if recorded.is_empty() {
         return Ok(());
     }
@@ -54,8 +58,7 @@ pub(super) fn section(md: &mut String, root: &Path, m: &Manifest, runs: &[&Finis
     mus.sort_by(f64::total_cmp);
     mus.dedup();
     let deltas: std::collections::BTreeSet<i64> = recorded.iter().flat_map(|(_, a)| a.keys().copied()).collect();
-    let variants: std::collections::BTreeSet<&str> =
-        recorded.iter().map(|(r, _)| r.case.variant.as_str()).collect();
+    let variants: std::collections::BTreeSet<&str> = recorded.iter().map(|(r, _)| r.case.variant.as_str()).collect();
     let _ = writeln!(md, "## The start of the failure\n");
     let _ = writeln!(
         md,
@@ -80,8 +83,11 @@ pub(super) fn section(md: &mut String, root: &Path, m: &Manifest, runs: &[&Finis
         let mut cells = Vec::new();
         let mut any = false;
         for (i, &mu) in mus.iter().enumerate() {
-            let at_mu: Vec<&BTreeMap<i64, Option<f64>>> =
-                recorded.iter().filter(|(r, _)| r.case.friction == mu).map(|(_, a)| a).collect();
+            let at_mu: Vec<&BTreeMap<i64, Option<f64>>> = recorded
+                .iter()
+                .filter(|(r, _)| r.case.friction == mu)
+                .map(|(_, a)| a)
+                .collect();
             let v: Vec<f64> = at_mu.iter().filter_map(|a| a.get(&d).copied().flatten()).collect();
             let n = at_mu.iter().filter(|a| a.contains_key(&d)).count();
             if v.is_empty() {
@@ -118,7 +124,10 @@ pub(super) fn section(md: &mut String, root: &Path, m: &Manifest, runs: &[&Finis
         .iter()
         .enumerate()
         .flat_map(|(i, mu)| {
-            ["mean", "mean − sd", "mean + sd"].into_iter().enumerate().map(move |(j, name)| (i, j, mu, name))
+            ["mean", "mean − sd", "mean + sd"]
+                .into_iter()
+                .enumerate()
+                .map(move |(j, name)| (i, j, mu, name))
         })
         .map(|(i, j, mu, name)| Series {
             name: format!("μ = {mu}, {name}"),
@@ -134,6 +143,12 @@ pub(super) fn section(md: &mut String, root: &Path, m: &Manifest, runs: &[&Finis
         m,
         md,
         "failure_start",
-        figure::line_plot("Failure angle at the start of the punch", "δ [mm]", "α_t [°]", &lines, true),
+        figure::line_plot(
+            "Failure angle at the start of the punch",
+            "δ [mm]",
+            "α_t [°]",
+            &lines,
+            true,
+        ),
     )
 }

@@ -199,7 +199,12 @@ pub(super) fn section(md: &mut String, root: &Path, m: &Manifest, mus: &[f64], b
 /// "b (95 % CI lo … hi)" for coefficient `j` of a fit.
 fn coefficient(fit: &MultipleFit, j: usize) -> String {
     let (b, ci) = (fit.coefficients[j], fit.ci[j]);
-    format!("{} (95 % CI {} … {})", signed(b, 2), signed(b - ci, 2), signed(b + ci, 2))
+    format!(
+        "{} (95 % CI {} … {})",
+        signed(b, 2),
+        signed(b - ci, 2),
+        signed(b + ci, 2)
+    )
 }
 
 /// The slope of τ_δ0 on η with its confidence interval, alone and beside h_δ0 as a second
