@@ -84,15 +84,13 @@ fn bottom_profile_now(w: &World, points: &[(usize, [f64; 3])]) -> analysis::Bott
 /// Header of `bottom_fine.csv`: a [`analysis::BottomProfile`] row per non-empty bin, by δ.
 pub const BOTTOM_FINE_HEADER: &str = "delta_m,r_m,v_b_m,y_bottom_m,points";
 
-/// `bottom_fine.csv`'s text for the profiles taken at each δ.
+/// `bottom_fine.csv`'s text for the profiles taken at each δ: each profile's own CSV rows
+/// ([`analysis::BottomProfile::to_csv`]) behind its δ.
 fn fine_bottom_csv(profiles: &[(f64, analysis::BottomProfile)]) -> String {
     let mut csv = format!("{BOTTOM_FINE_HEADER}\n");
     for (delta, prof) in profiles {
-        for k in 0..prof.r.len() {
-            csv.push_str(&format!(
-                "{delta},{},{},{},{}\n",
-                prof.r[k], prof.v_b[k], prof.y0[k], prof.count[k]
-            ));
+        for row in prof.to_csv().lines().skip(1) {
+            csv.push_str(&format!("{delta},{row}\n"));
         }
     }
     csv
@@ -100,21 +98,20 @@ fn fine_bottom_csv(profiles: &[(f64, analysis::BottomProfile)]) -> String {
 
 /// The profiles of a `bottom_fine.csv` text, by δ (m); None if a row is not in its form.
 pub fn read_fine_bottom(text: &str) -> Option<Vec<(f64, analysis::BottomProfile)>> {
-    let mut out: Vec<(f64, analysis::BottomProfile)> = Vec::new();
+    let mut rows: Vec<(f64, String)> = Vec::new();
     for line in text.lines().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        let [delta, r, v_b, y0, count] = f[..] else { return None };
+        let (delta, row) = line.split_once(',')?;
         let delta: f64 = delta.parse().ok()?;
-        if out.last().is_none_or(|(d, _)| *d != delta) {
-            out.push((delta, analysis::BottomProfile::default()));
+        if rows.last().is_none_or(|(d, _)| *d != delta) {
+            rows.push((delta, String::from("header\n")));
         }
-        let prof = &mut out.last_mut()?.1;
-        prof.r.push(r.parse().ok()?);
-        prof.v_b.push(v_b.parse().ok()?);
-        prof.y0.push(y0.parse().ok()?);
-        prof.count.push(count.parse().ok()?);
+        let csv = &mut rows.last_mut()?.1;
+        csv.push_str(row);
+        csv.push('\n');
     }
-    Some(out)
+    rows.into_iter()
+        .map(|(delta, csv)| Some((delta, analysis::BottomProfile::from_csv(&csv)?)))
+        .collect()
 }
 
 /// What the punch needs of a model of the scene: the native engine (`World`), or the rapier
