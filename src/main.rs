@@ -85,7 +85,7 @@ enum Command {
     },
     /// Generate a rubble from a scenario with [rubble] and save it as OUT/rubble.json.
     Generate {
-        /// Scenario file (TOML) with [rubble] (docs/method.md §3.1).
+        /// Scenario file (TOML) with [rubble] (docs/method.md §3).
         file: PathBuf,
         /// Run folder: rubble.json, generation.csv, experiment.json, the scenario it ran. A
         /// folder holding files of an earlier run is refused unless --force.

@@ -1,4 +1,4 @@
-//! A rubble of a chosen porosity (`rubble.target_porosity`, method §3.1). The rubble formed
+//! A rubble of a chosen porosity (`rubble.target_porosity`, method §3). The rubble formed
 //! at the scenario's μ is formed again at lower μ, step by step, until its porosity η is
 //! within the tolerance of the target: a rubble at rest at μ stays at rest at any larger μ
 //! but compacts under its own buoyancy at a smaller one, as granular samples are brought to a

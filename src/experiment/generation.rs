@@ -1,4 +1,4 @@
-//! Rubble generation (method §3.1): the released blocks float up under the level ice with
+//! Rubble generation (method §3): the released blocks float up under the level ice with
 //! water drag until the rubble has settled (or the longest generation has passed), optionally
 //! with generation-only numerics that are replaced by the scenario's before the rubble is
 //! saved. The same phase re-settles a saved rubble at a lower μ before a punch.

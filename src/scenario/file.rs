@@ -130,7 +130,7 @@ pub struct RubbleSection {
     /// Longest generation (s): the run stops there with a warning if still moving. Default 60.
     pub max_duration_s: Option<f64>,
     /// Porosity η to compact the formed rubble to, by forming it again at lower μ (method
-    /// §3.1). Default: none (the rubble as it forms).
+    /// §3). Default: none (the rubble as it forms).
     pub target_porosity: Option<f64>,
     /// How near the target η is near enough (–). Default 0.01.
     pub porosity_tolerance: Option<f64>,

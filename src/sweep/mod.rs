@@ -15,7 +15,8 @@
 //!                                 # variants), "rubbles" (generations only, no punch:
 //!                                 # frictions may be empty), "porosity" (generations only:
 //!                                 # what sets η, by the settings the rubbles differ in),
-//!                                 # or "none"
+//!                                 # "porosity_strength" (τ_δ0 against the η the rubbles
+//!                                 # were compacted to), or "none"
 //! reference_variant = "dt_half"   # tradeoff only: the variant errors are measured against
 //! quick_look_error = 0.10         # tradeoff only, optional: the picks' bounds on |τ_δ0 error|
 //! paper_error = 0.03              #   (defaults 0.10 and 0.03)
@@ -52,6 +53,7 @@ pub mod crosscheck_report;
 pub mod kernel_report;
 pub mod lock;
 pub mod porosity_report;
+pub mod porosity_strength_report;
 pub mod rubbles_report;
 pub mod sensitivity_report;
 pub mod slurm;
@@ -103,6 +105,7 @@ pub const REPORTS: &[&str] = &[
     "cohesion",
     "rubbles",
     "porosity",
+    "porosity_strength",
     "none",
 ];
 
@@ -769,6 +772,7 @@ pub fn run_stage(
             "sensitivity" => sensitivity_report::write(&root, &m, finished, &command),
             "kernel" => kernel_report::write(&root, &m, finished, &command),
             "cohesion" => cohesion_report::write(&root, &m, finished, &command),
+            "porosity_strength" => porosity_strength_report::write(&root, &m, finished, &command),
             _ => Ok(()),
         }?;
         Ok(finished.to_vec())

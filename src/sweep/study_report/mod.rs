@@ -30,7 +30,7 @@ mod deformation;
 mod failure_start;
 mod penalty;
 mod rubbles;
-mod strength;
+pub(crate) mod strength;
 mod table2;
 
 use super::{mean_pm, percent, Finished, Manifest};
@@ -131,7 +131,13 @@ fn percent_ci(v: &[f64]) -> String {
     )
 }
 
-fn write_svg(root: &Path, m: &Manifest, md: &mut String, tag: &str, svg: Result<String, String>) -> Result<(), String> {
+pub(crate) fn write_svg(
+    root: &Path,
+    m: &Manifest,
+    md: &mut String,
+    tag: &str,
+    svg: Result<String, String>,
+) -> Result<(), String> {
     let file = format!("{}_{tag}.svg", m.name);
     std::fs::write(root.join(&file), svg?).map_err(|e| format!("{}: {e}", root.join(&file).display()))?;
     let _ = writeln!(md, "![{tag}]({file})\n");

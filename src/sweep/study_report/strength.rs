@@ -50,7 +50,7 @@ fn by_mu_series(runs: &[&Run], mus: &[f64], pick: &dyn Fn(&Run) -> Option<(f64, 
 }
 
 /// The fitted line over the span of its points, in colour `colour`.
-fn fit_line(name: String, fit: &LinearFit, colour: usize) -> Series {
+pub(crate) fn fit_line(name: String, fit: &LinearFit, colour: usize) -> Series {
     Series {
         name,
         points: [fit.x_min, fit.x_max]
@@ -62,6 +62,17 @@ fn fit_line(name: String, fit: &LinearFit, colour: usize) -> Series {
         colour: Some(colour),
         tags: Vec::new(),
     }
+}
+
+/// τ_δ0 against η: markers per μ and their least-squares lines.
+pub(crate) fn tau_porosity_plot(series: &[Series]) -> Result<String, String> {
+    figure::line_plot(
+        "Shear strength against porosity, least-squares lines",
+        "η [–]",
+        "τ_δ0 [kPa]",
+        series,
+        true,
+    )
 }
 
 /// F_MAX and τ_δ0 against h_δ0 and τ_δ0 against η (the reference's Figs. 8, 9, 11).
@@ -172,19 +183,7 @@ pub(super) fn section(md: &mut String, root: &Path, m: &Manifest, mus: &[f64], b
             series.push(fit_line(format!("fit, μ = {mu}"), fit, i));
         }
     }
-    write_svg(
-        root,
-        m,
-        md,
-        "tau_porosity",
-        figure::line_plot(
-            "Shear strength against porosity, least-squares lines",
-            "η [–]",
-            "τ_δ0 [kPa]",
-            &series,
-            true,
-        ),
-    )?;
+    write_svg(root, m, md, "tau_porosity", tau_porosity_plot(&series))?;
     let _ = writeln!(
         md,
         "Least-squares lines of τ_δ0 (kPa) against η (drawn): every rubble, {}; mixed rubbles \
@@ -207,6 +206,26 @@ fn coefficient(fit: &MultipleFit, j: usize) -> String {
     )
 }
 
+/// The fits of τ_δ0 (kPa) on η alone and on η and h_δ0 over `runs` (η, h_δ0 in m, τ_δ0 in
+/// kPa), as one clause for μ = `mu`: the slope on η with its 95 % CI and R² for each.
+pub(crate) fn porosity_and_depth_clause(mu: f64, runs: &[(f64, f64, f64)]) -> String {
+    let tau: Vec<f64> = runs.iter().map(|r| r.2).collect();
+    let alone = multiple_fit(&runs.iter().map(|r| vec![r.0]).collect::<Vec<_>>(), &tau);
+    let both = multiple_fit(&runs.iter().map(|r| vec![r.0, r.1]).collect::<Vec<_>>(), &tau);
+    match (alone, both) {
+        (Some(a), Some(b)) => format!(
+            "μ = {mu} ({} runs): on η alone b = {} kPa (R² = {:.2}); with h_δ0, b = {} kPa and c = {} kPa/m (R² = {:.2})",
+            a.n,
+            coefficient(&a, 1),
+            a.r2,
+            coefficient(&b, 1),
+            coefficient(&b, 2),
+            b.r2
+        ),
+        _ => format!("μ = {mu}: too few runs ({}) for the fit with two regressors", runs.len()),
+    }
+}
+
 /// The slope of τ_δ0 on η with its confidence interval, alone and beside h_δ0 as a second
 /// regressor (deeper rubbles came out more porous, and τ_δ0 rises with h_δ0, so the line on η
 /// alone mixes the two), per μ over every rubble.
@@ -219,21 +238,7 @@ fn porosity_and_depth(base: &[&Run], mus: &[f64]) -> String {
                 .filter(|r| r.mu() == mu)
                 .filter_map(|r| Some((r.common.summary.porosity, r.common.summary.h_delta0_m, r.tau()? / 1e3)))
                 .collect();
-            let tau: Vec<f64> = runs.iter().map(|r| r.2).collect();
-            let alone = multiple_fit(&runs.iter().map(|r| vec![r.0]).collect::<Vec<_>>(), &tau);
-            let both = multiple_fit(&runs.iter().map(|r| vec![r.0, r.1]).collect::<Vec<_>>(), &tau);
-            match (alone, both) {
-                (Some(a), Some(b)) => format!(
-                    "μ = {mu} ({} runs): on η alone b = {} kPa (R² = {:.2}); with h_δ0, b = {} kPa and c = {} kPa/m (R² = {:.2})",
-                    a.n,
-                    coefficient(&a, 1),
-                    a.r2,
-                    coefficient(&b, 1),
-                    coefficient(&b, 2),
-                    b.r2
-                ),
-                _ => format!("μ = {mu}: too few runs ({}) for the fit with two regressors", runs.len()),
-            }
+            porosity_and_depth_clause(mu, &runs)
         })
         .collect();
     format!(
