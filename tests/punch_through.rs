@@ -192,7 +192,12 @@ fn an_interrupted_punch_resumes_to_the_same_force_record() {
     };
     let straight = tmp("tiny_punch_straight");
     let rec = experiment::start(TINY, "tiny", plan.clone(), &straight, &Control::default()).unwrap();
-    assert_eq!(rec.punch.unwrap().friction, 0.6);
+    let outcome = rec.punch.unwrap();
+    assert_eq!(outcome.friction, 0.6);
+    // Where the wall time went: the stages add up to no more than the punch's wall time,
+    // and a punch of touching blocks spends some of it in their contacts.
+    let stages = outcome.stage_wall_s.expect("the native punch records its stages");
+    assert!(stages.block_contacts > 0.0 && stages.total() <= outcome.wall_time_s);
     let broken = tmp("tiny_punch_broken");
     let ctl = Control {
         checkpoint_every: Duration::from_secs(3600),
@@ -200,7 +205,9 @@ fn an_interrupted_punch_resumes_to_the_same_force_record() {
     };
     ctl.interrupt.store(true, Ordering::SeqCst);
     assert!(experiment::start(TINY, "tiny", plan, &broken, &ctl).is_err());
-    experiment::resume(&broken, &Control::default()).unwrap();
+    let resumed = experiment::resume(&broken, &Control::default()).unwrap().punch.unwrap();
+    let stages = resumed.stage_wall_s.expect("a resumed punch keeps its stages");
+    assert!(stages.block_contacts > 0.0 && stages.total() <= resumed.wall_time_s);
     let (a, b) = (
         std::fs::read_to_string(straight.join("force.csv")).unwrap(),
         std::fs::read_to_string(broken.join("force.csv")).unwrap(),
@@ -321,7 +328,9 @@ fn a_rubble_punched_below_its_friction_re_settles_at_the_punch_friction_first() 
         msg.contains("settle") && msg.ends_with(&format!("keelsim resume {}", broken.display())),
         "{msg}"
     );
-    experiment::resume(&broken, &Control::default()).unwrap();
+    let resumed = experiment::resume(&broken, &Control::default()).unwrap().punch.unwrap();
+    let stages = resumed.stage_wall_s.expect("a resumed punch keeps its stages");
+    assert!(stages.block_contacts > 0.0 && stages.total() <= resumed.wall_time_s);
     let (a, b) = (
         std::fs::read_to_string(straight.join("force.csv")).unwrap(),
         std::fs::read_to_string(broken.join("force.csv")).unwrap(),

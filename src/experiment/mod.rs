@@ -22,7 +22,7 @@ use crosscheck::RapierScene;
 use generation::generate;
 use phase::{adopt_boundaries, adopt_numerics, Control, PhaseError, PhaseProgress};
 use punch::{punch, PunchEngine};
-pub use record::{ExperimentRecord, GenerationOutcome, Plan, PunchOutcome};
+pub use record::{ExperimentRecord, GenerationOutcome, Plan, PunchOutcome, StageSeconds};
 use run_folder::RunFolder;
 use setup::Setup;
 use std::path::{Path, PathBuf};

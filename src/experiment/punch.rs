@@ -4,7 +4,7 @@
 //! (`PunchEngine`).
 
 use super::phase::{bar, checkpoint_or_stop, io, open_csv, Control, PhaseError, PhaseProgress};
-use super::record::PunchOutcome;
+use super::record::{PunchAccumulator, PunchOutcome, StageSeconds};
 use super::run_folder::RunFolder;
 use crate::analysis;
 use crate::checkpoint;
@@ -316,7 +316,13 @@ pub fn punch<E: PunchEngine>(
         )?),
         None => None,
     };
-    let mut acc = resume.and_then(|r| r.punch.clone()).unwrap_or_default();
+    let mut acc = resume
+        .and_then(|r| r.punch.clone())
+        .unwrap_or_else(|| PunchAccumulator {
+            stage_wall_s: Some(StageSeconds::default()),
+            ..Default::default()
+        });
+    let mut timings_before = e.scene().timings;
     let n_records = (p.delta_max / p.record_interval).round() as usize;
     let pb = bar(ctl, (p.delta_max * 1000.0).round() as u64, "mm", "punch", dir);
     let mut last_ckpt = Instant::now();
@@ -356,6 +362,10 @@ pub fn punch<E: PunchEngine>(
         acc.element_pair_tests += e.scene().stats.tested_element_pairs;
         acc.held_pair_steps += e.scene().stats.held_block_pairs;
         let w = e.scene();
+        if let Some(stages) = &mut acc.stage_wall_s {
+            stages.add_between(&timings_before, &w.timings);
+        }
+        timings_before = w.timings;
         let rig = rig_of(w);
         acc.sum_rig += rig.map_or(0.0, |r| r.1);
         let delta = delta_of(w);
@@ -488,5 +498,7 @@ pub fn punch<E: PunchEngine>(
         fixed_blocks: w.fixed_mask().iter().filter(|&&f| f).count(),
         element_pair_tests: acc.element_pair_tests,
         held_pair_steps: acc.held_pair_steps,
+        // The rapier model's scene is not stepped by the native engine: no stage took time.
+        stage_wall_s: acc.stage_wall_s.filter(|s| s.total() > 0.0),
     })
 }

@@ -83,6 +83,39 @@ pub struct PunchOutcome {
     /// than evaluated exactly (absent without it).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub held_pair_steps: u64,
+    /// Where the punch's wall time went, stage by stage of the native step (absent for the
+    /// rapier model and in records written before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage_wall_s: Option<StageSeconds>,
+}
+
+/// Wall time spent in each stage of the native step (`World::timings`), in seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageSeconds {
+    pub integration: f64,
+    pub geometry: f64,
+    pub broad_phase: f64,
+    pub block_contacts: f64,
+    pub boundary_contacts: f64,
+    pub bonds: f64,
+}
+
+impl StageSeconds {
+    /// Adds the time each stage spent between the world's timings `before` and `now`.
+    pub fn add_between(&mut self, before: &crate::world::StageTimings, now: &crate::world::StageTimings) {
+        let d = |a: std::time::Duration, b: std::time::Duration| b.saturating_sub(a).as_secs_f64();
+        self.integration += d(before.integration, now.integration);
+        self.geometry += d(before.geometry, now.geometry);
+        self.broad_phase += d(before.broad_phase, now.broad_phase);
+        self.block_contacts += d(before.block_contacts, now.block_contacts);
+        self.boundary_contacts += d(before.boundary_contacts, now.boundary_contacts);
+        self.bonds += d(before.bonds, now.bonds);
+    }
+
+    /// The sum over the stages (s).
+    pub fn total(&self) -> f64 {
+        self.integration + self.geometry + self.broad_phase + self.block_contacts + self.boundary_contacts + self.bonds
+    }
 }
 
 fn is_zero(n: &u64) -> bool {
@@ -109,6 +142,10 @@ pub struct PunchAccumulator {
     /// Block-pair steps held by the contact refresh so far.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub held_pair_steps: u64,
+    /// Wall time of the native step's stages so far; None when the punch began (or was
+    /// checkpointed) before it was kept, so that a record never covers part of a punch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage_wall_s: Option<StageSeconds>,
     /// The VTK snapshots written so far and their simulated times.
     pub snapshots: Vec<(String, f64)>,
     /// Block centroids when the punch started: the reference of the snapshots' displacements.

@@ -21,12 +21,12 @@ use super::rubbles_report::generate_dir;
 use super::study_report::strength::{fit_line, porosity_and_depth_clause, tau_porosity_plot};
 use super::study_report::write_svg;
 use super::table2_report::kpa;
-use super::{mean_pm, signed, Finished, Manifest};
+use super::{mean_pm, Finished, Manifest};
 use crate::experiment::compaction::Compaction;
 use crate::experiment::run_folder::RunFolder;
 use crate::experiment::{ExperimentRecord, GenerationOutcome};
-use crate::figure::{fixed, Series};
-use crate::stats::{linear_fit, multiple_fit};
+use crate::figure::Series;
+use crate::stats::linear_fit;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -86,24 +86,6 @@ fn formed(root: &Path, m: &Manifest) -> Result<Vec<Formed>, String> {
         });
     }
     Ok(out)
-}
-
-/// "b (95 % CI lo … hi)" of the slope on η alone, in kPa, with R² and n; None for fewer than
-/// three runs.
-fn slope_text(points: &[(f64, f64)]) -> Option<String> {
-    let x: Vec<Vec<f64>> = points.iter().map(|p| vec![p.0]).collect();
-    let y: Vec<f64> = points.iter().map(|p| p.1).collect();
-    let f = multiple_fit(&x, &y)?;
-    let (b, ci) = (f.coefficients[1], f.ci[1]);
-    Some(format!(
-        "τ_δ0 = {} {} η kPa, slope 95 % CI {} … {} kPa, R² = {:.2} ({} runs)",
-        fixed(f.coefficients[0], 2),
-        signed(b, 2),
-        signed(b - ci, 2),
-        signed(b + ci, 2),
-        f.r2,
-        f.n
-    ))
 }
 
 /// Writes `<root>/<name>.md` and `<root>/<name>_tau_porosity.svg`.
@@ -241,21 +223,17 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let (lo, hi) = points
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        let line = slope_text(&points).unwrap_or_else(|| format!("too few runs ({}) for a line", points.len()));
         let span = if points.is_empty() {
             String::new()
         } else {
-            format!(" over η = {lo:.3} … {hi:.3}")
+            format!(", over η = {lo:.3} … {hi:.3}")
         };
         let mut rest: Vec<f64> = at_mu.iter().filter_map(|f| f.summary.rubble_friction).collect();
         rest.sort_by(f64::total_cmp);
         rest.dedup();
-        let rest = format!(
-            " (rubbles at rest at μ = {})",
-            rest.iter().map(f64::to_string).collect::<Vec<_>>().join(", ")
-        );
+        let rest = rest.iter().map(f64::to_string).collect::<Vec<_>>().join(", ");
         clauses.push(format!(
-            "- μ = {mu}{rest}: {line}{span}; {}.",
+            "- {}{span}, rubbles at rest at μ = {rest}.",
             porosity_and_depth_clause(mu, &with_h)
         ));
         if !points.is_empty() {
@@ -275,8 +253,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     if !clauses.is_empty() {
         let _ = writeln!(
             md,
-            "τ_δ0 (kPa) against η per punch μ, on η alone and with the keel's depth beside it \
-             (τ_δ0 = a + b η + c h_δ0):\n"
+            "τ_δ0 (kPa) against η per punch μ: the slope b of the least-squares line on η alone \
+             (drawn), and b and c of the fit with the keel's depth beside it, τ_δ0 = a + b η + \
+             c h_δ0, each with its 95 % CI:\n"
         );
         for c in &clauses {
             let _ = writeln!(md, "{c}");
@@ -326,18 +305,4 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         );
     }
     crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_slope_comes_with_its_interval_and_needs_three_runs() {
-        assert!(slope_text(&[(0.4, 1.0), (0.5, 1.2)]).is_none());
-        // The line 1 + 2 (η − 0.4) with residuals of zero sum and zero moment: b = 2 exactly.
-        let text = slope_text(&[(0.40, 1.01), (0.45, 1.09), (0.50, 1.19), (0.55, 1.31)]).unwrap();
-        assert!(text.contains("+2.00 η"), "{text}");
-        assert!(text.contains("(4 runs)"), "{text}");
-    }
 }

@@ -143,11 +143,29 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             variants.push(&p.3.case.variant);
         }
     }
+    // A variant with cases of the manifest still to run is not picked yet: its unfinished
+    // runs could be the ones beyond the bound.
+    let planned = m.cases(root);
+    let unfinished = |v: &str| {
+        let n = planned.iter().filter(|c| c.variant == v).count();
+        (picks.iter().filter(|p| p.3.case.variant == v).count() < n).then_some(n)
+    };
     let pick = |bound: f64| {
         let mut best: Option<(f64, f64, String, usize)> = None;
+        let mut waiting: Vec<String> = Vec::new();
         for v in &variants {
             let runs: Vec<_> = picks.iter().filter(|p| p.3.case.variant == *v).collect();
             let worst = runs.iter().map(|p| p.2).fold(0.0, f64::max);
+            if let Some(n) = unfinished(v) {
+                if worst <= bound {
+                    waiting.push(format!(
+                        "`{v}` ({} of {n} runs, at most {:.1} % off so far)",
+                        runs.len(),
+                        100.0 * worst
+                    ));
+                }
+                continue;
+            }
             let cost = runs
                 .iter()
                 .map(|p| if by_work { p.1.unwrap_or(f64::NAN) } else { p.0 })
@@ -163,7 +181,12 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             };
             best = Some((cost, worst, label, runs.len()));
         }
-        best.map_or("none of the variants".to_string(), |(cost, worst, label, n)| {
+        let waiting = if waiting.is_empty() {
+            String::new()
+        } else {
+            format!("; within the bound so far but with runs to go: {}", waiting.join(", "))
+        };
+        let chosen = best.map_or("none of the variants".to_string(), |(cost, worst, label, n)| {
             let cost = if by_work {
                 format!("{cost:.3e} clippings per simulated s")
             } else {
@@ -175,7 +198,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 String::new()
             };
             format!("`{label}` ({cost}, at most {:.1} % off{over})", 100.0 * worst)
-        })
+        });
+        chosen + &waiting
     };
     let (quick_look, paper) = (
         m.quick_look_error.unwrap_or(QUICK_LOOK_ERROR),
@@ -255,5 +279,56 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     )
     .map_err(|e| e.to_string())?;
     let _ = writeln!(md, "![error against cost]({file})");
+    stages_section(&mut md, rows);
     crate::checkpoint::write_file_whole(&root.join(format!("{}.md", m.name)), md)
+}
+
+/// Where each punch's wall time went, stage by stage of the native step, for the runs that
+/// recorded it (`PunchOutcome::stage_wall_s`): what is outside the block contacts bounds
+/// what any tier that only cheapens block contacts can gain (Amdahl).
+fn stages_section(md: &mut String, rows: &[Finished]) {
+    let staged: Vec<(&Finished, crate::experiment::StageSeconds)> = rows
+        .iter()
+        .filter_map(|f| Some((f, f.summary.punch.as_ref()?.stage_wall_s?)))
+        .collect();
+    if staged.is_empty() {
+        return;
+    }
+    let _ = writeln!(md, "\n## Where the time goes\n");
+    let _ = writeln!(
+        md,
+        "Shares of the punch's wall time in the stages of the native step (`World::timings`; \
+         the rest of the wall time, records and snapshots, is the remainder to 100 %), for the \
+         runs that recorded them. The block contacts are what the contact refresh and the \
+         fixed far field make cheaper; 1 / (1 − block contacts share) is the most a tier that \
+         removed the block contacts altogether could gain on that run (Amdahl).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| rubble | variant | μ | wall s / simulated s | block contacts | boundary contacts | integration | geometry | broad phase | bonds | rest | at most |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for (f, st) in staged {
+        let Some(wall) = f.summary.punch.as_ref().map(|p| p.wall_time_s) else {
+            continue;
+        };
+        let share = |x: f64| format!("{:.1} %", 100.0 * x / wall);
+        let outside = 1.0 - st.block_contacts / wall;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {:.1}× |",
+            f.case.rubble,
+            f.case.variant,
+            f.case.friction,
+            cost(f),
+            share(st.block_contacts),
+            share(st.boundary_contacts),
+            share(st.integration),
+            share(st.geometry),
+            share(st.broad_phase),
+            share(st.bonds),
+            share(wall - st.total()),
+            1.0 / outside
+        );
+    }
 }

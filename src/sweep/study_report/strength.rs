@@ -248,3 +248,26 @@ fn porosity_and_depth(base: &[&Run], mus: &[f64]) -> String {
         per_mu.join("; ")
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fit_with_depth_recovers_an_exact_plane() {
+        // τ = 0.5 + 2 η + 0.3 h on five rubbles whose η and h are not collinear: with depth
+        // beside η the fit is exact (CI of zero width, R² = 1); on η alone it is not.
+        let runs: Vec<(f64, f64, f64)> = [(0.40, 2.0), (0.45, 2.6), (0.50, 2.2), (0.42, 2.9), (0.48, 2.4)]
+            .iter()
+            .map(|&(eta, h)| (eta, h, 0.5 + 2.0 * eta + 0.3 * h))
+            .collect();
+        let text = porosity_and_depth_clause(0.3, &runs);
+        assert!(text.starts_with("μ = 0.3 (5 runs): on η alone"), "{text}");
+        assert!(
+            text.contains("with h_δ0, b = +2.00 (95 % CI +2.00 … +2.00) kPa and c = +0.30 (95 % CI +0.30 … +0.30) kPa/m (R² = 1.00)"),
+            "{text}"
+        );
+        let few = porosity_and_depth_clause(0.1, &runs[..3]);
+        assert!(few.contains("too few runs (3)"), "{few}");
+    }
+}
