@@ -373,7 +373,8 @@ fn a_termination_signal_checkpoints_the_run_like_ctrl_c_even_if_repeated() {
 
 /// Off a terminal (a batch job's log), progress comes as lines: with `--progress-every-s 0`
 /// one at each millimetre of the punch, in order, and a last line when the phase ends; with
-/// the default period a short run logs only that last line.
+/// a period far longer than the run (an hour: no line is due before 5 min even at a new
+/// percent), only that last line, however loaded the machine.
 #[test]
 fn off_a_terminal_progress_comes_as_lines_at_a_steady_interval() {
     let dir = std::env::temp_dir().join(format!("keelsim_progress_{}", std::process::id()));
@@ -405,7 +406,7 @@ fn off_a_terminal_progress_comes_as_lines_at_a_steady_interval() {
         lines.last().unwrap().contains("ended at 30/30 mm (100 %), F = "),
         "{lines:?}"
     );
-    let lines = run(&[]);
+    let lines = run(&["--progress-every-s", "3600"]);
     assert_eq!(lines.len(), 1, "{lines:?}");
     assert!(lines[0].contains("ended at 30/30 mm"), "{lines:?}");
     let _ = std::fs::remove_dir_all(&dir);
