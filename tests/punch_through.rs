@@ -198,6 +198,7 @@ fn an_interrupted_punch_resumes_to_the_same_force_record() {
     // and a punch of touching blocks spends some of it in their contacts.
     let stages = outcome.stage_wall_s.expect("the native punch records its stages");
     assert!(stages.block_contacts > 0.0 && stages.total() <= outcome.wall_time_s);
+    assert_eq!(outcome.threads, Some(rayon::current_num_threads()));
     let broken = tmp("tiny_punch_broken");
     let ctl = Control {
         checkpoint_every: Duration::from_secs(3600),

@@ -500,5 +500,6 @@ pub fn punch<E: PunchEngine>(
         held_pair_steps: acc.held_pair_steps,
         // The rapier model's scene is not stepped by the native engine: no stage took time.
         stage_wall_s: acc.stage_wall_s.filter(|s| s.total() > 0.0),
+        threads: Some(rayon::current_num_threads()),
     })
 }

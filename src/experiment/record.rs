@@ -87,6 +87,10 @@ pub struct PunchOutcome {
     /// rapier model and in records written before it was kept).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stage_wall_s: Option<StageSeconds>,
+    /// Worker threads of the leg of the punch that finished it (`--threads`; absent in
+    /// records written before it was kept): the wall time is on that many cores.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threads: Option<usize>,
 }
 
 /// Wall time spent in each stage of the native step (`World::timings`), in seconds.

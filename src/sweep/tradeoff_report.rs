@@ -231,6 +231,18 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
              again: the results are deterministic) makes the picks go by the counted work.\n"
         );
     }
+    if rows
+        .iter()
+        .any(|f| f.summary.punch.as_ref().is_some_and(|p| p.threads.is_some()))
+    {
+        let _ = writeln!(
+            md,
+            "Wall times also scale with the threads a run had, which runs record since they \
+             keep their stages (\"Where the time goes\" below; \"–\": not recorded): the \
+             cost of a pick here is a first reading, which runs timed with nothing else running \
+             settle (validation/performance.md).\n"
+        );
+    }
     let _ = writeln!(md, "- quick look: {}", pick(quick_look));
     let _ = writeln!(md, "- paper: {}\n", pick(paper));
     // One colour per knob (the variant name up to its first '_': dt, penalty, damping, …;
@@ -305,9 +317,9 @@ fn stages_section(md: &mut String, rows: &[Finished]) {
     );
     let _ = writeln!(
         md,
-        "| rubble | variant | μ | wall s / simulated s | block contacts | boundary contacts | integration | geometry | broad phase | bonds | rest | at most |"
+        "| rubble | variant | μ | threads | wall s / simulated s | block contacts | boundary contacts | integration | geometry | broad phase | bonds | rest | at most |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (f, st) in staged {
         let Some(wall) = f.summary.punch.as_ref().map(|p| p.wall_time_s) else {
             continue;
@@ -316,10 +328,15 @@ fn stages_section(md: &mut String, rows: &[Finished]) {
         let outside = 1.0 - st.block_contacts / wall;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {:.1}× |",
+            "| {} | {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {:.1}× |",
             f.case.rubble,
             f.case.variant,
             f.case.friction,
+            f.summary
+                .punch
+                .as_ref()
+                .and_then(|p| p.threads)
+                .map_or("–".into(), |t| t.to_string()),
             cost(f),
             share(st.block_contacts),
             share(st.boundary_contacts),
