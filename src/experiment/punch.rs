@@ -322,7 +322,15 @@ pub fn punch<E: PunchEngine>(
             stage_wall_s: Some(StageSeconds::default()),
             ..Default::default()
         });
-    let mut timings_before = e.scene().timings;
+    // The stages' wall time: what the legs before this one recorded, plus what the world's
+    // own running timings add from here (taken at each checkpoint and at the end).
+    let (stages_before, timings_start) = (acc.stage_wall_s, e.scene().timings);
+    let stages_now = |w: &World| {
+        stages_before.map(|mut s| {
+            s.add_between(&timings_start, &w.timings);
+            s
+        })
+    };
     let n_records = (p.delta_max / p.record_interval).round() as usize;
     let pb = bar(ctl, (p.delta_max * 1000.0).round() as u64, "mm", "punch", dir);
     let mut last_ckpt = Instant::now();
@@ -362,10 +370,6 @@ pub fn punch<E: PunchEngine>(
         acc.element_pair_tests += e.scene().stats.tested_element_pairs;
         acc.held_pair_steps += e.scene().stats.held_block_pairs;
         let w = e.scene();
-        if let Some(stages) = &mut acc.stage_wall_s {
-            stages.add_between(&timings_before, &w.timings);
-        }
-        timings_before = w.timings;
         let rig = rig_of(w);
         acc.sum_rig += rig.map_or(0.0, |r| r.1);
         let delta = delta_of(w);
@@ -446,7 +450,10 @@ pub fn punch<E: PunchEngine>(
             phase: "punch".into(),
             started_at: start_time,
             csv_bytes: 0,
-            punch: Some(acc.clone()),
+            punch: Some(PunchAccumulator {
+                stage_wall_s: stages_now(w),
+                ..acc.clone()
+            }),
             punch_numerics: None,
             steps_before: steps_before + w.step_count - step0,
             wall_before_s: wall_before + wall.elapsed().as_secs_f64(),
@@ -499,7 +506,7 @@ pub fn punch<E: PunchEngine>(
         element_pair_tests: acc.element_pair_tests,
         held_pair_steps: acc.held_pair_steps,
         // The rapier model's scene is not stepped by the native engine: no stage took time.
-        stage_wall_s: acc.stage_wall_s.filter(|s| s.total() > 0.0),
+        stage_wall_s: stages_now(w).filter(|s| s.total() > 0.0),
         threads: Some(rayon::current_num_threads()),
     })
 }

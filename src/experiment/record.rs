@@ -146,8 +146,9 @@ pub struct PunchAccumulator {
     /// Block-pair steps held by the contact refresh so far.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub held_pair_steps: u64,
-    /// Wall time of the native step's stages so far; None when the punch began (or was
-    /// checkpointed) before it was kept, so that a record never covers part of a punch.
+    /// Wall time of the native step's stages up to the checkpoint that carries it; None when
+    /// the punch began (or was checkpointed) before it was kept, so that a record never
+    /// covers part of a punch.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stage_wall_s: Option<StageSeconds>,
     /// The VTK snapshots written so far and their simulated times.

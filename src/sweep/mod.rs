@@ -141,6 +141,17 @@ pub fn mean_pm(v: &[f64], digits: usize) -> String {
     }
 }
 
+/// The half-width of the 95 % confidence interval of the mean of `v`, "± ci" with `digits`
+/// decimals ("–" for fewer than two values).
+pub fn ci_pm(v: &[f64], digits: usize) -> String {
+    let (_, _, ci) = crate::stats::mean_sd_ci(v);
+    if ci.is_finite() {
+        format!("± {ci:.digits$}")
+    } else {
+        "–".into()
+    }
+}
+
 /// Manifest, rubble and variant names become file and folder names beside the manifest
 /// (`<name>.md`, `runs/<rubble>/<engine>-<variant>-mu<μ>`), so each is an identifier: ASCII
 /// letters, digits, `_`, `-` and `.`, neither empty nor `.` or `..`, so that no name reaches

@@ -6,7 +6,7 @@
 //! and the range of η the groups reach.
 
 use super::rubbles_report::Generated;
-use super::{mean_pm, Manifest};
+use super::{ci_pm, mean_pm, Manifest};
 use crate::figure::{self, Series};
 use crate::stats::mean_sd_ci;
 use std::collections::BTreeSet;
@@ -123,18 +123,13 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &s
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for g in &groups {
         let eta = g.col(&|r| r.keel.porosity);
-        let (_, _, ci) = mean_sd_ci(&eta);
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {} | {} |",
             g.label(),
             g.rubbles.len(),
             mean_pm(&eta, 3),
-            if ci.is_finite() {
-                format!("± {ci:.3}")
-            } else {
-                "–".into()
-            },
+            ci_pm(&eta, 3),
             mean_pm(&g.col(&|r| r.keel.h_m), 2),
             mean_pm(&g.col(&|r| r.keel.blocks as f64), 0),
             mean_pm(&g.col(&|r| r.generation.steps as f64), 0),
@@ -280,6 +275,7 @@ mod tests {
                 settled: true,
                 final_rms_speed: 0.01,
             },
+            compaction: None,
             keel: KeelGeometry {
                 blocks: 500,
                 h_m: 2.5,

@@ -17,73 +17,31 @@
 //! Every number is read from the sweep's run folders (the punches' `summary.json`, the
 //! generations' `experiment.json`).
 
-use super::rubbles_report::generate_dir;
+use super::rubbles_report::{self, generate_dir, Generated};
 use super::study_report::strength::{fit_line, porosity_and_depth_clause, tau_porosity_plot};
 use super::study_report::write_svg;
 use super::table2_report::kpa;
-use super::{mean_pm, Finished, Manifest};
-use crate::experiment::compaction::Compaction;
-use crate::experiment::run_folder::RunFolder;
-use crate::experiment::{ExperimentRecord, GenerationOutcome};
+use super::{ci_pm, mean_pm, Finished, Manifest};
 use crate::figure::Series;
 use crate::stats::linear_fit;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// A rubble's generation as its folder records it.
-struct Formed {
-    name: String,
-    seed: Option<u64>,
-    generation: GenerationOutcome,
-    compaction: Option<Compaction>,
-    /// The keel of the rubble kept (after any compaction): blocks, h (m), η.
-    blocks: usize,
-    h_m: f64,
-    porosity: f64,
-}
-
-impl Formed {
-    /// Wall time of the generation and every compaction step (s).
-    fn wall_s(&self) -> f64 {
-        self.generation.wall_time_s
-            + self
-                .compaction
-                .iter()
-                .flat_map(|c| &c.steps)
-                .map(|s| s.outcome.wall_time_s)
-                .sum::<f64>()
-    }
+/// Wall time of a rubble's generation and of every step of its compaction (s).
+fn generation_wall_s(g: &Generated) -> f64 {
+    g.generation.wall_time_s
+        + g.compaction
+            .iter()
+            .flat_map(|c| &c.steps)
+            .map(|s| s.outcome.wall_time_s)
+            .sum::<f64>()
 }
 
 /// The generations of the manifest's rubbles that have finished, in the manifest's order.
-fn formed(root: &Path, m: &Manifest) -> Result<Vec<Formed>, String> {
+fn generated(root: &Path, m: &Manifest) -> Result<Vec<Generated>, String> {
     let mut out = Vec::new();
     for r in &m.rubbles {
-        let dir = generate_dir(root, r);
-        let path = RunFolder::new(&dir).record();
-        if !path.exists() {
-            continue;
-        }
-        let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let rec: ExperimentRecord = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-        let (Some(generation), Some(keel)) = (rec.generation, rec.keel) else {
-            continue;
-        };
-        let seed = crate::scenario::Scenario::parse(
-            &std::fs::read_to_string(RunFolder::new(&dir).scenario()).map_err(|e| format!("{}: {e}", dir.display()))?,
-            &dir.display().to_string(),
-        )
-        .ok()
-        .and_then(|sc| sc.rubble.and_then(|r| r.seed));
-        out.push(Formed {
-            name: r.name.clone(),
-            seed,
-            generation,
-            compaction: rec.compaction,
-            blocks: keel.blocks,
-            h_m: keel.h_m,
-            porosity: keel.porosity,
-        });
+        out.extend(rubbles_report::read(&generate_dir(root, r), &r.name)?);
     }
     Ok(out)
 }
@@ -91,7 +49,7 @@ fn formed(root: &Path, m: &Manifest) -> Result<Vec<Formed>, String> {
 /// Writes `<root>/<name>.md` and `<root>/<name>_tau_porosity.svg`.
 pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &str) -> Result<(), String> {
     let runs: Vec<&Finished> = rows.iter().filter(|f| f.case.engine == "native").collect();
-    let rubbles = formed(root, m)?;
+    let rubbles = generated(root, m)?;
     let mut mus: Vec<f64> = runs.iter().map(|f| f.case.friction).collect();
     mus.sort_by(f64::total_cmp);
     mus.dedup();
@@ -104,7 +62,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
          `{}_results.csv`: {} of the manifest's {} rubbles generated, {} punch{}. A rubble \
          at rest at one μ stays at rest at any larger μ but compacts under its own buoyancy \
          at a smaller one, so the porosity is set by the μ the rubble was last formed at \
-         (method §3): each rubble forms at the scenario's μ, and a variant's \
+         (method §3): each rubble forms at the scenario's μ, and its case's \
          `punch.settle_friction` (or the rubble's `rubble.target_porosity`) forms it again \
          at a lower μ before the punch. Keel by the method §4 rules, measured on the rubble \
          the punch starts from; τ_δ0 = F_MAX / (π d h_δ0). Least-squares fits come with the 95 % confidence interval of each \
@@ -147,25 +105,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             "| {} | {} | {} | {:.3} | {:.3} | {compaction} | {:.1} |",
             r.name,
             r.seed.map_or("–".into(), |s| s.to_string()),
-            r.blocks,
-            r.h_m,
-            r.porosity,
-            r.wall_s() / 60.0
-        );
-    }
-    let missed: Vec<&Formed> = rubbles
-        .iter()
-        .filter(|r| {
-            r.compaction
-                .as_ref()
-                .is_some_and(|c| (c.porosity - c.target_porosity).abs() > c.tolerance)
-        })
-        .collect();
-    if !missed.is_empty() {
-        let _ = writeln!(
-            md,
-            "\nOutside their tolerance: {}.",
-            missed.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", ")
+            r.keel.blocks,
+            r.keel.h_m,
+            r.keel.porosity,
+            generation_wall_s(r) / 60.0
         );
     }
     let _ = writeln!(md);
@@ -187,17 +130,12 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let _ = writeln!(md, "|---|---|---|---|---|");
         for &mu in &levels {
             let eta: Vec<f64> = at_rest.iter().filter(|r| r.0 == mu).map(|r| r.2).collect();
-            let (_, _, ci) = crate::stats::mean_sd_ci(&eta);
             let _ = writeln!(
                 md,
                 "| {mu} | {} | {} | {} | {} |",
                 eta.len(),
                 mean_pm(&eta, 3),
-                if ci.is_finite() {
-                    format!("± {ci:.3}")
-                } else {
-                    "–".into()
-                },
+                ci_pm(&eta, 3),
                 eta.iter().map(|e| format!("{e:.3}")).collect::<Vec<_>>().join(", ")
             );
         }
@@ -212,14 +150,12 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let mut clauses = Vec::new();
     for (i, &mu) in mus.iter().enumerate() {
         let at_mu: Vec<&&Finished> = runs.iter().filter(|f| f.case.friction == mu).collect();
-        let points: Vec<(f64, f64)> = at_mu
-            .iter()
-            .filter_map(|f| Some((f.summary.porosity, f.summary.tau_delta0_pa? / 1e3)))
-            .collect();
+        // (η, h_δ0 in m, τ_δ0 in kPa) of each run, and (η, τ_δ0) of the same runs.
         let with_h: Vec<(f64, f64, f64)> = at_mu
             .iter()
             .filter_map(|f| Some((f.summary.porosity, f.summary.h_delta0_m, f.summary.tau_delta0_pa? / 1e3)))
             .collect();
+        let points: Vec<(f64, f64)> = with_h.iter().map(|&(eta, _, tau)| (eta, tau)).collect();
         let (lo, hi) = points
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));

@@ -26,6 +26,8 @@ pub struct Generated {
     /// Placement tries of the release layout (`rubble.release_tries`).
     pub release_tries: u32,
     pub generation: GenerationOutcome,
+    /// The compaction to `rubble.target_porosity`, if the rubble had one.
+    pub compaction: Option<crate::experiment::compaction::Compaction>,
     pub keel: KeelGeometry,
     /// Every key of the scenario the rubble formed with, dotted (`rubble.release_speed_m_s`)
     /// with its value as TOML writes it, but `name`, `rubble.seed` and the tables that do not
@@ -62,7 +64,7 @@ pub fn generate_dir(root: &Path, r: &RubbleEntry) -> PathBuf {
 }
 
 /// Reads a finished generation folder; None if it has not finished.
-fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
+pub(crate) fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
     let path = RunFolder::new(dir).record();
     if !crate::checkpoint::exists(&RunFolder::new(dir).rubble()) || !path.exists() {
         return Ok(None);
@@ -100,6 +102,7 @@ fn read(dir: &Path, name: &str) -> Result<Option<Generated>, String> {
             .and_then(|r| r.release_tries)
             .unwrap_or(crate::scene::rubble::DEFAULT_RELEASE_TRIES),
         generation,
+        compaction: rec.compaction,
         keel,
         settings,
     }))

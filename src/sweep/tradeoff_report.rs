@@ -299,9 +299,16 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
 /// recorded it (`PunchOutcome::stage_wall_s`): what is outside the block contacts bounds
 /// what any tier that only cheapens block contacts can gain (Amdahl).
 fn stages_section(md: &mut String, rows: &[Finished]) {
-    let staged: Vec<(&Finished, crate::experiment::StageSeconds)> = rows
+    let staged: Vec<(
+        &Finished,
+        &crate::experiment::PunchOutcome,
+        crate::experiment::StageSeconds,
+    )> = rows
         .iter()
-        .filter_map(|f| Some((f, f.summary.punch.as_ref()?.stage_wall_s?)))
+        .filter_map(|f| {
+            let p = f.summary.punch.as_ref()?;
+            Some((f, p, p.stage_wall_s?))
+        })
         .collect();
     if staged.is_empty() {
         return;
@@ -320,10 +327,8 @@ fn stages_section(md: &mut String, rows: &[Finished]) {
         "| rubble | variant | μ | threads | wall s / simulated s | block contacts | boundary contacts | integration | geometry | broad phase | bonds | rest | at most |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for (f, st) in staged {
-        let Some(wall) = f.summary.punch.as_ref().map(|p| p.wall_time_s) else {
-            continue;
-        };
+    for (f, p, st) in staged {
+        let wall = p.wall_time_s;
         let share = |x: f64| format!("{:.1} %", 100.0 * x / wall);
         let outside = 1.0 - st.block_contacts / wall;
         let _ = writeln!(
@@ -332,11 +337,7 @@ fn stages_section(md: &mut String, rows: &[Finished]) {
             f.case.rubble,
             f.case.variant,
             f.case.friction,
-            f.summary
-                .punch
-                .as_ref()
-                .and_then(|p| p.threads)
-                .map_or("–".into(), |t| t.to_string()),
+            p.threads.map_or("–".into(), |t| t.to_string()),
             cost(f),
             share(st.block_contacts),
             share(st.boundary_contacts),
