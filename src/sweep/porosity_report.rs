@@ -1,7 +1,8 @@
 //! The porosity report (`report = "porosity"`): what sets the porosity η of a formed rubble.
 //! Generations only, as for `report = "rubbles"`. The rubbles are grouped by their settings
 //! (every scenario key but the seed, so a group is one setting over several seeds); the first
-//! group is the base, and each other group is named by the keys it changes from it. For each
+//! group is the base, and each other group is named by the keys it changes from it (by its
+//! rubbles' name when it changes more than [`LABEL_KEYS_MAX`] of them). For each
 //! key that some group changes alone, η against the key's value (a mechanism, one at a time);
 //! and the range of η the groups reach.
 
@@ -21,10 +22,29 @@ struct Group<'a> {
     rubbles: Vec<&'a Generated>,
 }
 
+/// The most keys a group's label lists; a group changing more is named by its rubbles'
+/// name (a different scene rather than one mechanism, such as the scenario's own pool).
+const LABEL_KEYS_MAX: usize = 2;
+
+/// A rubble's name without its seed suffix (`base_s101` → `base`).
+fn name_stem(name: &str) -> &str {
+    match name.rsplit_once("_s") {
+        Some((stem, seed)) if !seed.is_empty() && seed.bytes().all(|b| b.is_ascii_digit()) => stem,
+        _ => name,
+    }
+}
+
 impl Group<'_> {
     fn label(&self) -> String {
         if self.changes.is_empty() {
             return "base".into();
+        }
+        if self.changes.len() > LABEL_KEYS_MAX {
+            return format!(
+                "{} ({} keys differ from the base)",
+                name_stem(&self.rubbles[0].name),
+                self.changes.len()
+            );
         }
         self.changes
             .iter()
@@ -93,7 +113,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Generated], command_manifest: &s
          numbers in `{}_results.csv`. Keel by the method §4 rules: h the mean keel thickness, \
          η the porosity over the pool. Rubbles with the same settings (every scenario key but \
          the seed) form a group; the first group is the base, the others are named by the \
-         keys they change from it. Means come with the sample standard deviation over the \
+         keys they change from it, or by their rubbles' name when they change more than \
+         {LABEL_KEYS_MAX}. Means come with the sample standard deviation over the \
          seeds (sd) and the 95 % confidence interval of the mean (Student's t, n − 1 degrees \
          of freedom). Cost: the generation's steps and its wall time on this 2-core machine, \
          shared with other work, so wall times of different sessions can differ by tens of \
@@ -313,5 +334,19 @@ mod tests {
         let rows = vec![rubble("b1", 1, &base, 0.45), rubble("d1", 1, &base[..1], 0.44)];
         let varied = varied_keys(&rows);
         assert_eq!(groups(&rows, &varied)[1].label(), "rubble.release_speed_m_s = –");
+        // A group changing more keys than a label lists is named by its rubbles.
+        let base = [("a", "1"), ("b", "1"), ("c", "1")];
+        let other = [("a", "2"), ("b", "2"), ("c", "2")];
+        let rows = vec![
+            rubble("base_s1", 1, &base, 0.5),
+            rubble("full_pool_s12", 12, &other, 0.5),
+        ];
+        let varied = varied_keys(&rows);
+        assert_eq!(
+            groups(&rows, &varied)[1].label(),
+            "full_pool (3 keys differ from the base)"
+        );
+        assert_eq!(name_stem("full_pool"), "full_pool");
+        assert_eq!(name_stem("base_s"), "base_s");
     }
 }
