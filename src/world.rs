@@ -11,7 +11,9 @@
 //! 5. contact: block pairs and block–boundary contacts, in parallel, reduced in a fixed
 //!    order so the result does not depend on the thread count; plus buoyancy. Each listed
 //!    pair clips only the faces its contact cache holds, and is searched in full again when
-//!    its blocks have moved relative to each other by the skin (`contact_skin`);
+//!    its blocks have moved relative to each other by the skin (`contact_skin`). A fixed
+//!    block's contacts with the static boundaries (walls, sheet) are kept from the last
+//!    evaluation while nothing they depend on has changed (`StaticContacts`);
 //!    Then the freeze bonds, if any were formed (method §2.7): each intact bond's force and
 //!    moment from the relative motion of its blocks, beside the contact law (whose
 //!    compression across the bond enters its shear strength); a bond that fails here
@@ -41,6 +43,7 @@ use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// When a step hands its contact evaluations to the thread pool. Below the thresholds it
@@ -163,6 +166,8 @@ pub struct StepStats {
     pub held_block_pairs: u64,
     pub active_element_pairs: u64,
     pub active_boundary_elements: u64,
+    /// Block–boundary contacts taken from the last evaluation (`World::keep_static_contacts`).
+    pub kept_boundary_contacts: u64,
 }
 
 /// The simulation state and its parameters.
@@ -202,6 +207,10 @@ pub struct World {
     /// forces are bitwise the same for any skin and with `None` (every pair searched in full
     /// at every step).
     pub contact_skin: Option<f64>,
+    /// Whether a fixed block's contacts with the static boundaries are kept from one
+    /// evaluation to the next while nothing they depend on changes (`StaticContacts`). Not
+    /// part of the physics: the forces are bitwise the same either way.
+    pub keep_static_contacts: bool,
     /// The freeze bonds (method §2.7), once `freeze_bonds` has formed them; `None`: the
     /// contacts are unbonded and the step has no bond stage.
     pub bonds: Option<BondSet>,
@@ -224,6 +233,7 @@ pub struct World {
     /// Clipping scratch of the calling thread's path (kept so that no step allocates it).
     serial_scratch: PairScratch,
     boundary_results: Vec<BoundaryWrench>,
+    static_contacts: StaticContacts,
     bond_results: Vec<Option<BondWrench>>,
     total_force: Vec<Vector3<f64>>,
     total_torque: Vec<Vector3<f64>>,
@@ -327,6 +337,7 @@ impl World {
             drag: None,
             parallelism: Parallelism::default(),
             contact_skin: Some(DEFAULT_CONTACT_SKIN),
+            keep_static_contacts: true,
             bonds: None,
             fixed: Vec::new(),
             face_area: bodies_face_area,
@@ -342,6 +353,7 @@ impl World {
             pair_results: Vec::new(),
             serial_scratch: PairScratch::default(),
             boundary_results: vec![BoundaryWrench::default(); n * nb],
+            static_contacts: StaticContacts::default(),
             bond_results: Vec::new(),
             total_force: vec![Vector3::zeros(); n],
             total_torque: vec![Vector3::zeros(); n],
@@ -693,13 +705,27 @@ impl World {
         let t1 = Instant::now();
         self.timings.block_contacts += t1 - t0;
         let nb = self.boundaries.len();
+        let mut kept_boundary_contacts = 0;
         if nb > 0 {
             let mut results = std::mem::take(&mut self.boundary_results);
+            let mut kept = std::mem::take(&mut self.static_contacts);
+            kept.align(&self.boundaries, &self.numerics, self.bodies.len());
             let this = &*self;
-            let block = |(j, out): (usize, &mut [BoundaryWrench])| {
+            let statics = this.boundaries.iter().filter(|b| b.is_static()).count();
+            let reused = AtomicUsize::new(0);
+            let block = |(j, (out, key)): (usize, (&mut [BoundaryWrench], &mut Option<StateBits>))| {
+                let now = (this.keep_static_contacts && this.is_fixed(j)).then(|| StateBits::of(&this.bodies, j));
+                let reuse = now.is_some() && *key == now;
+                *key = now;
+                if reuse {
+                    reused.fetch_add(statics, Ordering::Relaxed);
+                }
                 let (lo, hi) = &this.aabbs[j];
                 let verts = &this.world_vertices[this.vertex_offset[j]..this.vertex_offset[j + 1]];
                 for (k, bd) in this.boundaries.iter().enumerate() {
+                    if reuse && bd.is_static() {
+                        continue;
+                    }
                     out[k] = if bd.may_touch(lo, hi, this.time) {
                         block_boundary(
                             &law,
@@ -715,11 +741,21 @@ impl World {
                 }
             };
             if this.bodies.len() < this.parallelism.min_blocks {
-                results.chunks_mut(nb).enumerate().for_each(block);
+                results
+                    .chunks_mut(nb)
+                    .zip(kept.state.iter_mut())
+                    .enumerate()
+                    .for_each(block);
             } else {
-                results.par_chunks_mut(nb).enumerate().for_each(block);
+                results
+                    .par_chunks_mut(nb)
+                    .zip(kept.state.par_iter_mut())
+                    .enumerate()
+                    .for_each(block);
             }
             self.boundary_results = results;
+            self.static_contacts = kept;
+            kept_boundary_contacts = reused.into_inner() as u64;
         }
         self.timings.boundary_contacts += t1.elapsed();
         if self.bonds.is_some() {
@@ -735,6 +771,7 @@ impl World {
         }
         let mut stats = StepStats {
             candidate_pairs: self.pair_results.len(),
+            kept_boundary_contacts,
             ..Default::default()
         };
         for (w, &(i, j)) in self.pair_results.iter().zip(self.neighbours.pairs()) {
@@ -1030,6 +1067,60 @@ impl World {
 /// The bond over a common volume with vertices `points` between block `a` and `b` at poses
 /// `poses`: its patch (`area_ratio` of the volume's outline across the thinnest of `normals`,
 /// see `geometry::overlap`) with normal along `towards`. `None` for a patch without area or bending stiffness.
+/// The bits of what a block's contact with a static boundary depends on: its pose, velocity
+/// and angular momentum.
+#[derive(Clone, Copy, PartialEq, Eq)]
+struct StateBits([u64; 13]);
+
+impl StateBits {
+    fn of(b: &Bodies, j: usize) -> StateBits {
+        let (x, q, v, l) = (
+            b.position[j],
+            b.orientation[j].coords,
+            b.velocity[j],
+            b.angular_momentum[j],
+        );
+        let all = x.iter().chain(q.iter()).chain(v.iter()).chain(l.iter());
+        let mut bits = [0u64; 13];
+        for (o, f) in bits.iter_mut().zip(all) {
+            *o = f.to_bits();
+        }
+        StateBits(bits)
+    }
+}
+
+/// The contacts of fixed blocks (`World::fix_blocks`) with the static boundaries (walls and
+/// sheet), kept from one evaluation to the next: neither side moves, so evaluating them
+/// again would give the same bits. A block's kept contacts are used while its state bits, the
+/// static boundaries and the numerics are those they were evaluated with; anything else
+/// evaluates them afresh. Not part of the physics, only of its cost: a far field held fixed
+/// otherwise spends a tenth of the step on contacts that cannot change.
+#[derive(Default)]
+struct StaticContacts {
+    /// The static boundaries and numerics the kept contacts were evaluated with.
+    boundaries: Vec<Boundary>,
+    numerics: Option<Numerics>,
+    /// Per block, the state its kept contacts were evaluated at (`None`: none kept).
+    state: Vec<Option<StateBits>>,
+}
+
+impl StaticContacts {
+    /// Forgets every kept contact unless the static boundaries and the numerics are the
+    /// ones they were evaluated with, and sizes the table to `n` blocks.
+    fn align(&mut self, boundaries: &[Boundary], numerics: &Numerics, n: usize) {
+        let statics = || boundaries.iter().filter(|b| b.is_static());
+        let same = self.numerics.as_ref() == Some(numerics)
+            && self.boundaries.len() == statics().count()
+            && self.boundaries.iter().zip(statics()).all(|(a, b)| a == b);
+        if !same || self.state.len() != n {
+            self.boundaries = statics().cloned().collect();
+            self.numerics = Some(*numerics);
+            self.state.clear();
+            self.state.resize(n, None);
+        }
+    }
+}
+
 fn bond_over(
     points: &[Point3<f64>],
     normals: &[Vector3<f64>],

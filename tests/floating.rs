@@ -134,3 +134,38 @@ fn fixed_far_field_blocks_hold_still_and_support_the_free_ones() {
     assert_eq!(back.bodies.position, w.bodies.position);
     assert_eq!(back.bodies.velocity, w.bodies.velocity);
 }
+
+/// A fixed block's contact with the sheet is kept from one evaluation to the next
+/// (`World::keep_static_contacts`): the column with its top fixed steps bitwise as when every
+/// contact is evaluated afresh, the sheet's force included, and the kept contact is used.
+#[test]
+fn kept_static_contacts_of_fixed_blocks_change_no_bit() {
+    let (mut w, _) = column_under_sheet();
+    advance(&mut w, 2_000);
+    w.fix_blocks(vec![true, true, false, false, false]).unwrap();
+    let saved = keelsim::checkpoint::SavedState::capture(&w, "checkpoint", serde_json::Value::Null);
+    let mut fresh = saved.restore().unwrap();
+    fresh.keep_static_contacts = false;
+    for _ in 0..200 {
+        w.step().unwrap();
+        fresh.step().unwrap();
+        assert_eq!(w.boundary_force, fresh.boundary_force);
+        assert_eq!(w.boundary_torque, fresh.boundary_torque);
+    }
+    assert_eq!(w.bodies.position, fresh.bodies.position);
+    assert_eq!(w.bodies.velocity, fresh.bodies.velocity);
+    assert_eq!(w.bodies.angular_momentum, fresh.bodies.angular_momentum);
+    // Two fixed blocks, one static boundary: both kept at every step after the first.
+    assert_eq!(
+        (w.stats.kept_boundary_contacts, fresh.stats.kept_boundary_contacts),
+        (2, 0)
+    );
+    // A new law evaluates them again.
+    let softer = Numerics {
+        penalty: 0.5 * w.numerics.penalty,
+        ..w.numerics
+    };
+    w.set_numerics(softer).unwrap();
+    w.step().unwrap();
+    assert_eq!(w.stats.kept_boundary_contacts, 0);
+}

@@ -318,6 +318,12 @@ impl Boundary {
         }
     }
 
+    /// Whether the boundary stands still for ever (a wall, the sheet): its contact with a
+    /// block depends on the block alone, not on the time.
+    pub fn is_static(&self) -> bool {
+        !matches!(self.kind, BoundaryKind::Indenter { .. })
+    }
+
     /// Velocity of the boundary's material at time t (m/s).
     pub fn velocity(&self, t: f64) -> Vector3<f64> {
         match &self.kind {
