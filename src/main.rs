@@ -554,6 +554,13 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Analyse { dir } => {
+            if !dir.is_dir() {
+                anyhow::bail!(
+                    "{}: no such folder; analyse takes the folder of a finished run or of a \
+                     `keelsim generate` (the --out of that run)",
+                    dir.display()
+                );
+            }
             let generated_only = {
                 let run = keelsim::experiment::run_folder::RunFolder::new(&dir);
                 !run.force_csv().exists() && keelsim::checkpoint::exists(&run.rubble())

@@ -40,6 +40,10 @@ fn command_line_values_outside_their_range_are_refused() {
         assert_eq!(code, Some(2), "{extra:?} must be refused: {err}");
         assert!(err.contains(option) && err.contains(allowed), "{extra:?}: {err}");
     }
+    // A folder that is not there is named as such, not by a file inside it.
+    let (code, err) = keelsim(&["analyse", "/nonexistent/run"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("/nonexistent/run: no such folder"), "{err}");
     for option in ["--repeats", "--steps", "--kernel-samples"] {
         let (code, err) = keelsim(&["bench", "--blocks", option, "0"]);
         assert_eq!(code, Some(2), "bench {option} 0 must be refused: {err}");
