@@ -89,8 +89,9 @@ fn dense_run_with_held_contacts_is_bitwise_identical_on_one_and_two_threads() {
     records_on_each_path(&dense_refreshed(), "held");
 }
 
-/// Steps the scene 300 steps, saves and reloads it, and steps both 300 more.
-fn saved_and_reloaded(text: &str) {
+/// Steps the scene 300 steps, saves and reloads it (in a file of its own `name`: the tests
+/// run at once in one process), and steps both 300 more.
+fn saved_and_reloaded(text: &str, name: &str) {
     use keelsim::checkpoint::SavedState;
     let sc = Scenario::parse(text, "dense").unwrap();
     let (mut straight, _) = sc.build("dense").unwrap();
@@ -111,7 +112,7 @@ fn saved_and_reloaded(text: &str) {
         !first.numerics.contact_refresh.is_exact(),
         "{held} pair steps held"
     );
-    let path = std::env::temp_dir().join(format!("keelsim_state_{}.json", std::process::id()));
+    let path = std::env::temp_dir().join(format!("keelsim_state_{name}_{}.json", std::process::id()));
     SavedState::capture(&first, "checkpoint", serde_json::Value::Null)
         .save(&path)
         .unwrap();
@@ -138,12 +139,12 @@ fn saved_and_reloaded(text: &str) {
 
 #[test]
 fn a_saved_and_reloaded_state_continues_bitwise() {
-    saved_and_reloaded(DENSE);
+    saved_and_reloaded(DENSE, "exact");
 }
 
 #[test]
 fn a_saved_state_with_held_contacts_continues_bitwise() {
-    saved_and_reloaded(&dense_refreshed());
+    saved_and_reloaded(&dense_refreshed(), "held");
 }
 
 #[test]
