@@ -1064,9 +1064,6 @@ impl World {
     }
 }
 
-/// The bond over a common volume with vertices `points` between block `a` and `b` at poses
-/// `poses`: its patch (`area_ratio` of the volume's outline across the thinnest of `normals`,
-/// see `geometry::overlap`) with normal along `towards`. `None` for a patch without area or bending stiffness.
 /// The bits of what a block's contact with a static boundary depends on: its pose, velocity
 /// and angular momentum.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -1121,6 +1118,9 @@ impl StaticContacts {
     }
 }
 
+/// The bond over a common volume with vertices `points` between block `a` and `b` at poses
+/// `poses`: its patch (`area_ratio` of the volume's outline across the thinnest of `normals`,
+/// see `geometry::overlap`) with normal along `towards`. `None` for a patch without area or bending stiffness.
 fn bond_over(
     points: &[Point3<f64>],
     normals: &[Vector3<f64>],
