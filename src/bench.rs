@@ -213,6 +213,8 @@ pub struct StepBench {
     pub fractions: [f64; 6],
     /// Intact bonds at the end (0 without bonds).
     pub bonds: usize,
+    /// Blocks held fixed (0 unless a far field is fixed).
+    pub fixed: usize,
 }
 
 impl std::fmt::Display for StepBench {
@@ -228,6 +230,9 @@ impl std::fmt::Display for StepBench {
         }
         if self.held_per_step > 0.0 {
             write!(f, "; {:.1} block pairs held per step", self.held_per_step)?;
+        }
+        if self.fixed > 0 {
+            write!(f, "; {} blocks fixed", self.fixed)?;
         }
         Ok(())
     }
@@ -248,25 +253,54 @@ pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: us
     time_steps(w, tilt_deg, warmup, steps, repeats).map_err(|e| format!("packed rubble of {n} blocks: {e}"))
 }
 
+/// How a saved state is stepped by [`saved_state_timing`]: the numerics a user can change
+/// on it, each off by default (the state as saved, exact).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StateSetting<'a> {
+    /// The contact skin (`None`: every pair searched in full at every step).
+    pub contact_skin: Option<f64>,
+    /// The contact refresh (method §2.8; a tolerance of 0: exact).
+    pub refresh: crate::dynamics::params::ContactRefresh,
+    /// The contacts frozen into bonds by this rule before the first step.
+    pub bonds: Option<&'a crate::contact::bond_set::Freezing>,
+    /// The far field held fixed beyond this distance from the indenter's axis (m), as
+    /// `punch.active_radius_m` holds it when a punch starts.
+    pub active_radius_m: Option<f64>,
+}
+
 /// Times `steps` steps (after `warmup`) of a saved state (a generated rubble or a checkpoint),
-/// `repeats` times, with water drag off, the indenter as saved and the given contact skin
-/// (`None`: every pair searched in full at every step) and contact refresh, its contacts
-/// frozen into bonds by `bonds` if given.
+/// `repeats` times, with water drag off, the indenter as saved and the numerics of `setting`.
 pub fn saved_state_timing(
     path: &std::path::Path,
     warmup: u64,
     steps: u64,
     repeats: usize,
-    contact_skin: Option<f64>,
-    refresh: crate::dynamics::params::ContactRefresh,
-    bonds: Option<&crate::contact::bond_set::Freezing>,
+    setting: &StateSetting,
 ) -> Result<StepBench, String> {
     let mut w = crate::checkpoint::SavedState::load(path)?.restore()?;
     w.drag = None;
-    w.contact_skin = contact_skin;
-    w.numerics.contact_refresh = refresh;
-    if let Some(rule) = bonds {
+    w.contact_skin = setting.contact_skin;
+    w.numerics.contact_refresh = setting.refresh;
+    if let Some(rule) = setting.bonds {
         w.freeze_bonds(rule).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if let Some(radius) = setting.active_radius_m {
+        let indenter = w.boundaries.iter().find_map(|b| match b.kind {
+            crate::scene::boundary::BoundaryKind::Indenter { radius, .. } => Some(radius),
+            _ => None,
+        });
+        match indenter {
+            Some(r) if radius > r => {}
+            Some(r) => {
+                return Err(format!(
+                    "{}: a far field fixed beyond {radius} m would hold blocks under the indenter of radius {r} m: give a distance above it",
+                    path.display()
+                ))
+            }
+            None => return Err(format!("{}: the state has no indenter, so no far field to fix", path.display())),
+        }
+        let mask = crate::experiment::punch::far_field_mask(&w, radius);
+        w.fix_blocks(mask).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     time_steps(w, f64::NAN, warmup, steps, repeats).map_err(|e| format!("{}: {e}", path.display()))
 }
@@ -314,5 +348,6 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
         median_step: median(&mut per_step),
         fractions: parts.map(|p| p / total),
         bonds: w.bonds.as_ref().map_or(0, |b| b.counts().intact),
+        fixed: w.fixed_mask().iter().filter(|&&f| f).count(),
     })
 }

@@ -226,6 +226,11 @@ enum Command {
         /// §2.8; in (0, 0.001]).
         #[arg(long, requires = "state", value_parser = refresh_tolerance)]
         contact_refresh_m: Option<f64>,
+        /// Also time the saved state with the far field fixed beyond this distance from the
+        /// indenter's axis (m, as `punch.active_radius_m`; > 0); with --contact-refresh-m, one
+        /// window with both.
+        #[arg(long, requires = "state", value_parser = active_radius)]
+        active_radius_m: Option<f64>,
     },
 }
 
@@ -309,6 +314,16 @@ fn refresh_tolerance(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(x) if x > 0.0 && x <= max => Ok(x),
         Ok(_) => Err(format!("must be a number in (0, {max}] m")),
+        Err(e) => Err(format!("{s:?} is not a number ({e})")),
+    }
+}
+
+/// `bench --active-radius-m`: a finite distance > 0 (m); the bench checks it against the
+/// saved state's indenter.
+fn active_radius(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        Ok(_) => Err("must be a finite distance > 0 m".to_string()),
         Err(e) => Err(format!("{s:?} is not a number ({e})")),
     }
 }
@@ -651,6 +666,7 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             full_search,
             bonded,
             contact_refresh_m,
+            active_radius_m,
         } => {
             outln!("keelsim bench on {} threads", rayon::current_num_threads());
             for (name, rate, active) in keelsim::bench::kernel_throughput(kernel_samples) {
@@ -664,36 +680,47 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
                 outln!("packed rubble (tilts ≤ {}°): {b}", b.tilt_deg);
             }
             if let Some(path) = state {
-                let skin = Some(keelsim::world::DEFAULT_CONTACT_SKIN);
-                let exact = ContactRefresh::default();
-                let time = |what: &str,
-                            skin: Option<f64>,
-                            refresh: ContactRefresh,
-                            bonds: Option<&keelsim::contact::bond_set::Freezing>|
-                 -> anyhow::Result<()> {
-                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, skin, refresh, bonds)
+                let exact = keelsim::bench::StateSetting {
+                    contact_skin: Some(keelsim::world::DEFAULT_CONTACT_SKIN),
+                    ..Default::default()
+                };
+                let time = |what: &str, setting: &keelsim::bench::StateSetting| -> anyhow::Result<()> {
+                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, setting)
                         .map_err(|e| anyhow::anyhow!(e))?;
                     outln!("saved state {}{what}: {b}", path.display());
                     Ok(())
                 };
-                time("", skin, exact, None)?;
+                time("", &exact)?;
                 if full_search {
-                    time(", full search", None, exact, None)?;
+                    let setting = keelsim::bench::StateSetting {
+                        contact_skin: None,
+                        ..exact
+                    };
+                    time(", full search", &setting)?;
                 }
                 if bonded {
-                    time(
-                        ", bonded",
-                        skin,
-                        exact,
-                        Some(&keelsim::contact::bond_set::Freezing::default()),
-                    )?;
-                }
-                if let Some(tolerance) = contact_refresh_m {
-                    let refresh = ContactRefresh {
-                        tolerance,
-                        ..ContactRefresh::default()
+                    let rule = keelsim::contact::bond_set::Freezing::default();
+                    let setting = keelsim::bench::StateSetting {
+                        bonds: Some(&rule),
+                        ..exact
                     };
-                    time(&format!(", contact refresh {tolerance} m"), skin, refresh, None)?;
+                    time(", bonded", &setting)?;
+                }
+                if contact_refresh_m.is_some() || active_radius_m.is_some() {
+                    let mut what = String::new();
+                    let mut setting = exact;
+                    if let Some(tolerance) = contact_refresh_m {
+                        what += &format!(", contact refresh {tolerance} m");
+                        setting.refresh = ContactRefresh {
+                            tolerance,
+                            ..ContactRefresh::default()
+                        };
+                    }
+                    if let Some(radius) = active_radius_m {
+                        what += &format!(", far field fixed beyond {radius} m");
+                        setting.active_radius_m = Some(radius);
+                    }
+                    time(&what, &setting)?;
                 }
             }
             Ok(())

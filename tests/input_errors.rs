@@ -124,11 +124,9 @@ fn a_punch_from_an_inconsistent_state_exits_non_zero_naming_the_file() {
     assert!(err.contains(&p) && err.contains("boundary_torque"), "{err}");
 }
 
-#[test]
-fn a_bench_of_a_state_that_turns_unstable_exits_non_zero_naming_it() {
-    let path = edited_state("bench", |v| v["numerics"]["dt"] = 0.05.into());
-    let p = path.display().to_string();
-    let (code, err) = keelsim(&[
+/// `keelsim bench` of one step of the saved state `path` and no packed rubble, with `extra`.
+fn one_step_bench(path: &str, extra: &[&str]) -> (Option<i32>, String) {
+    let mut args = vec![
         "bench",
         "--blocks",
         "--kernel-samples",
@@ -137,12 +135,54 @@ fn a_bench_of_a_state_that_turns_unstable_exits_non_zero_naming_it() {
         "1",
         "--repeats",
         "1",
-        "--state",
-        &p,
-    ]);
+    ];
+    args.extend(["--state", path]);
+    args.extend(extra);
+    keelsim(&args)
+}
+
+#[test]
+fn a_bench_of_a_state_that_turns_unstable_exits_non_zero_naming_it() {
+    let path = edited_state("bench", |v| v["numerics"]["dt"] = 0.05.into());
+    let p = path.display().to_string();
+    let (code, err) = one_step_bench(&p, &[]);
     let _ = std::fs::remove_file(&path);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains(&p) && err.contains("unstable"), "{err}");
+}
+
+#[test]
+fn a_bench_far_field_fixes_the_blocks_beyond_it_and_is_refused_inside_the_indenter() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(QUICK_RUBBLE);
+    let state = SavedState::load(&path).unwrap().restore().unwrap();
+    let beyond = |r: f64| {
+        state
+            .bodies
+            .position
+            .iter()
+            .filter(|c| (c.x * c.x + c.z * c.z).sqrt() > r)
+            .count()
+    };
+    let setting = keelsim::bench::StateSetting {
+        contact_skin: Some(keelsim::world::DEFAULT_CONTACT_SKIN),
+        active_radius_m: Some(2.0),
+        ..Default::default()
+    };
+    let b = keelsim::bench::saved_state_timing(&path, 0, 1, 1, &setting).unwrap();
+    assert!(b.fixed > 0 && b.fixed < b.blocks, "{b}");
+    assert_eq!(
+        b.fixed,
+        beyond(2.0),
+        "the blocks whose centroid lies beyond 2 m of the axis"
+    );
+    // The quick case's indenter has a radius of 0.95 m.
+    let p = path.display().to_string();
+    let (code, err) = one_step_bench(&p, &["--active-radius-m", "0.5"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains(&p) && err.contains("indenter of radius 0.95 m"), "{err}");
+    let (code, err) = keelsim(&["bench", "--blocks", "--state", &p, "--active-radius-m=0"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--active-radius-m") && err.contains("> 0"), "{err}");
 }
 
 /// A copy of the committed quick case's run records (no checkpoint) in a folder of its own.
