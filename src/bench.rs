@@ -285,11 +285,7 @@ pub fn saved_state_timing(
         w.freeze_bonds(rule).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     if let Some(radius) = setting.active_radius_m {
-        let indenter = w.boundaries.iter().find_map(|b| match b.kind {
-            crate::scene::boundary::BoundaryKind::Indenter { radius, .. } => Some(radius),
-            _ => None,
-        });
-        match indenter {
+        match w.boundaries.iter().find_map(|b| b.indenter_radius()) {
             Some(r) if radius > r => {}
             Some(r) => {
                 return Err(format!(
@@ -348,6 +344,6 @@ fn time_steps(mut w: World, tilt_deg: f64, warmup: u64, steps: u64, repeats: usi
         median_step: median(&mut per_step),
         fractions: parts.map(|p| p / total),
         bonds: w.bonds.as_ref().map_or(0, |b| b.counts().intact),
-        fixed: w.fixed_mask().iter().filter(|&&f| f).count(),
+        fixed: w.fixed_blocks(),
     })
 }

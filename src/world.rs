@@ -554,6 +554,11 @@ impl World {
         &self.fixed
     }
 
+    /// How many blocks are held fixed.
+    pub fn fixed_blocks(&self) -> usize {
+        self.fixed.iter().filter(|&&f| f).count()
+    }
+
     /// The contact law of block–block contacts.
     pub fn contact_law(&self) -> ContactLaw {
         ContactLaw {

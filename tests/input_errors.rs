@@ -155,12 +155,11 @@ fn a_bench_of_a_state_that_turns_unstable_exits_non_zero_naming_it() {
 fn a_bench_far_field_fixes_the_blocks_beyond_it_and_is_refused_inside_the_indenter() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(QUICK_RUBBLE);
     let state = SavedState::load(&path).unwrap().restore().unwrap();
+    // The punch's own far field (`punch.active_radius_m`) of the same state.
     let beyond = |r: f64| {
-        state
-            .bodies
-            .position
+        keelsim::experiment::punch::far_field_mask(&state, r)
             .iter()
-            .filter(|c| (c.x * c.x + c.z * c.z).sqrt() > r)
+            .filter(|&&f| f)
             .count()
     };
     let setting = keelsim::bench::StateSetting {
@@ -173,7 +172,7 @@ fn a_bench_far_field_fixes_the_blocks_beyond_it_and_is_refused_inside_the_indent
     assert_eq!(
         b.fixed,
         beyond(2.0),
-        "the blocks whose centroid lies beyond 2 m of the axis"
+        "the blocks the punch fixes beyond 2 m of the axis"
     );
     // The quick case's indenter has a radius of 0.95 m.
     let p = path.display().to_string();

@@ -502,7 +502,7 @@ pub fn punch<E: PunchEngine>(
         friction: e.friction(),
         numerics: Some(w.numerics),
         active_radius_m: p.active_radius,
-        fixed_blocks: w.fixed_mask().iter().filter(|&&f| f).count(),
+        fixed_blocks: w.fixed_blocks(),
         element_pair_tests: acc.element_pair_tests,
         held_pair_steps: acc.held_pair_steps,
         // The rapier model's scene is not stepped by the native engine: no stage took time.

@@ -359,6 +359,14 @@ impl Boundary {
         }
     }
 
+    /// Radius of an indenter (m); `None` for other boundaries.
+    pub fn indenter_radius(&self) -> Option<f64> {
+        match &self.kind {
+            BoundaryKind::Indenter { radius, .. } => Some(*radius),
+            _ => None,
+        }
+    }
+
     /// Can a block with world bounding box [lo, hi] touch this boundary at time t?
     pub fn may_touch(&self, lo: &Point3<f64>, hi: &Point3<f64>, t: f64) -> bool {
         match &self.kind {
