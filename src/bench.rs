@@ -253,7 +253,7 @@ pub fn step_timing(n: usize, tilt_deg: f64, warmup: u64, steps: u64, repeats: us
     time_steps(w, tilt_deg, warmup, steps, repeats).map_err(|e| format!("packed rubble of {n} blocks: {e}"))
 }
 
-/// How a saved state is stepped by [`saved_state_timing`]: the numerics a user can change
+/// How a saved state is stepped by [`saved_state`]: the numerics a user can change
 /// on it, each off by default (the state as saved, exact).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StateSetting<'a> {
@@ -268,15 +268,10 @@ pub struct StateSetting<'a> {
     pub active_radius_m: Option<f64>,
 }
 
-/// Times `steps` steps (after `warmup`) of a saved state (a generated rubble or a checkpoint),
-/// `repeats` times, with water drag off, the indenter as saved and the numerics of `setting`.
-pub fn saved_state_timing(
-    path: &std::path::Path,
-    warmup: u64,
-    steps: u64,
-    repeats: usize,
-    setting: &StateSetting,
-) -> Result<StepBench, String> {
+/// The saved state at `path` (a generated rubble or a checkpoint) set up to be timed with the
+/// numerics of `setting`, water drag off and the indenter as saved. Everything that can refuse
+/// the state or the setting is checked here, before any timing.
+pub fn saved_state(path: &std::path::Path, setting: &StateSetting) -> Result<World, String> {
     let mut w = crate::checkpoint::SavedState::load(path)?.restore()?;
     w.drag = None;
     w.contact_skin = setting.contact_skin;
@@ -298,6 +293,18 @@ pub fn saved_state_timing(
         let mask = crate::experiment::punch::far_field_mask(&w, radius);
         w.fix_blocks(mask).map_err(|e| format!("{}: {e}", path.display()))?;
     }
+    Ok(w)
+}
+
+/// Times `steps` steps (after `warmup`) of `w`, a state set up by [`saved_state`] from `path`
+/// (named in a failure), `repeats` times.
+pub fn saved_state_timing(
+    path: &std::path::Path,
+    w: World,
+    warmup: u64,
+    steps: u64,
+    repeats: usize,
+) -> Result<StepBench, String> {
     time_steps(w, f64::NAN, warmup, steps, repeats).map_err(|e| format!("{}: {e}", path.display()))
 }
 

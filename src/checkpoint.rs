@@ -211,18 +211,22 @@ impl SavedState {
     }
 
     /// Reads the state at `path`, or, if there is none, its gzip-compressed copy `path.gz`.
+    /// A gzip file is recognised by its first bytes, so `path` may also name the compressed
+    /// file itself (`rubble.json.gz`).
     pub fn load(path: &Path) -> Result<Self, String> {
         let read = existing(path);
-        let text = if read != path {
-            let mut text = String::new();
-            std::fs::File::open(&read)
-                .map(flate2::read::GzDecoder::new)
-                .and_then(|mut d| d.read_to_string(&mut text))
-                .map(|_| text)
-        } else {
-            std::fs::read_to_string(path)
-        }
-        .map_err(|e| format!("{}: cannot read saved state: {e}", read.display()))?;
+        let text = std::fs::read(&read)
+            .and_then(|bytes| {
+                if bytes.starts_with(&GZIP_MAGIC) {
+                    let mut text = String::new();
+                    flate2::read::GzDecoder::new(bytes.as_slice())
+                        .read_to_string(&mut text)
+                        .map(|_| text)
+                } else {
+                    String::from_utf8(bytes).map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
+                }
+            })
+            .map_err(|e| format!("{}: cannot read saved state: {e}", read.display()))?;
         let state: Self =
             serde_json::from_str(&text).map_err(|e| format!("{}: not a keelsim saved state: {e}", read.display()))?;
         state
@@ -307,10 +311,13 @@ impl SavedState {
 /// full-scale rubbles of 2000–3000 blocks stay well under the 2 MiB a committed file may have.
 pub const COMPRESS_ABOVE_BYTES: usize = 1 << 20;
 
+/// The first two bytes of every gzip file (RFC 1952 §2.3.1).
+const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
+
 /// The gzip-compressed copy of a saved state, `NAME.gz` beside `NAME`. keelsim writes large
-/// states so (`COMPRESS_ABOVE_BYTES`) and reads either form wherever `NAME` is asked for; a
-/// state can also be compressed by hand (`gzip rubble.json`). `exists` and `remove` treat the
-/// two as one state.
+/// states so (`COMPRESS_ABOVE_BYTES`) and reads either form wherever `NAME` is asked for (and
+/// `NAME.gz` named itself, `SavedState::load`); a state can also be compressed by hand
+/// (`gzip rubble.json`). `exists` and `remove` treat the two as one state.
 pub fn compressed(path: &Path) -> PathBuf {
     let mut name = path.as_os_str().to_owned();
     name.push(".gz");

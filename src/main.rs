@@ -668,43 +668,29 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
             contact_refresh_m,
             active_radius_m,
         } => {
-            outln!("keelsim bench on {} threads", rayon::current_num_threads());
-            for (name, rate, active) in keelsim::bench::kernel_throughput(kernel_samples) {
-                outln!(
-                    "block-pair kernel {name}: {rate:.0} evaluations/s ({:.2} µs each, {active:.1} active element pairs), median of 7",
-                    1e6 / rate
-                );
-            }
-            for (n, tilt) in blocks.iter().flat_map(|&n| [(n, 0.0), (n, 0.01)]) {
-                let b = keelsim::bench::step_timing(n, tilt, 50, steps, repeats).map_err(|e| anyhow::anyhow!(e))?;
-                outln!("packed rubble (tilts ≤ {}°): {b}", b.tilt_deg);
-            }
-            if let Some(path) = state {
+            // The saved state under each setting asked for, set up (and so checked) before
+            // anything is timed.
+            let mut states = Vec::new();
+            if let Some(path) = &state {
                 let exact = keelsim::bench::StateSetting {
                     contact_skin: Some(keelsim::world::DEFAULT_CONTACT_SKIN),
                     ..Default::default()
                 };
-                let time = |what: &str, setting: &keelsim::bench::StateSetting| -> anyhow::Result<()> {
-                    let b = keelsim::bench::saved_state_timing(&path, 5, steps, repeats, setting)
-                        .map_err(|e| anyhow::anyhow!(e))?;
-                    outln!("saved state {}{what}: {b}", path.display());
-                    Ok(())
-                };
-                time("", &exact)?;
+                let mut settings = vec![(String::new(), exact)];
                 if full_search {
                     let setting = keelsim::bench::StateSetting {
                         contact_skin: None,
                         ..exact
                     };
-                    time(", full search", &setting)?;
+                    settings.push((", full search".into(), setting));
                 }
+                let rule = keelsim::contact::bond_set::Freezing::default();
                 if bonded {
-                    let rule = keelsim::contact::bond_set::Freezing::default();
                     let setting = keelsim::bench::StateSetting {
                         bonds: Some(&rule),
                         ..exact
                     };
-                    time(", bonded", &setting)?;
+                    settings.push((", bonded".into(), setting));
                 }
                 if contact_refresh_m.is_some() || active_radius_m.is_some() {
                     let mut what = String::new();
@@ -720,7 +706,29 @@ fn run(cmd: Command, signals: &Signals) -> anyhow::Result<()> {
                         what += &format!(", far field fixed beyond {radius} m");
                         setting.active_radius_m = Some(radius);
                     }
-                    time(&what, &setting)?;
+                    settings.push((what, setting));
+                }
+                for (what, setting) in &settings {
+                    let w = keelsim::bench::saved_state(path, setting).map_err(|e| anyhow::anyhow!(e))?;
+                    states.push((what.clone(), w));
+                }
+            }
+            outln!("keelsim bench on {} threads", rayon::current_num_threads());
+            for (name, rate, active) in keelsim::bench::kernel_throughput(kernel_samples) {
+                outln!(
+                    "block-pair kernel {name}: {rate:.0} evaluations/s ({:.2} µs each, {active:.1} active element pairs), median of 7",
+                    1e6 / rate
+                );
+            }
+            for (n, tilt) in blocks.iter().flat_map(|&n| [(n, 0.0), (n, 0.01)]) {
+                let b = keelsim::bench::step_timing(n, tilt, 50, steps, repeats).map_err(|e| anyhow::anyhow!(e))?;
+                outln!("packed rubble (tilts ≤ {}°): {b}", b.tilt_deg);
+            }
+            if let Some(path) = &state {
+                for (what, w) in states {
+                    let b = keelsim::bench::saved_state_timing(path, w, 5, steps, repeats)
+                        .map_err(|e| anyhow::anyhow!(e))?;
+                    outln!("saved state {}{what}: {b}", path.display());
                 }
             }
             Ok(())

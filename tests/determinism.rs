@@ -217,7 +217,7 @@ seed = 2
 }
 
 #[test]
-fn a_compressed_saved_state_reads_as_the_uncompressed_one() {
+fn a_compressed_saved_state_reads_as_the_uncompressed_one_by_either_name() {
     use keelsim::checkpoint::{self, SavedState};
     use std::io::Write as _;
     let sc = Scenario::parse(DENSE, "dense").unwrap();
@@ -238,6 +238,11 @@ fn a_compressed_saved_state_reads_as_the_uncompressed_one() {
     assert!(checkpoint::exists(&path), "only {} is there", gz.display());
     let unpacked = serde_json::to_string(&SavedState::load(&path).unwrap()).unwrap();
     assert!(unpacked == plain, "the compressed state reads differently");
+    let named = serde_json::to_string(&SavedState::load(&gz).unwrap()).unwrap();
+    assert!(
+        named == plain,
+        "the compressed state named by its own path reads differently"
+    );
     checkpoint::remove(&path);
     assert!(!checkpoint::exists(&path) && !gz.exists());
 }

@@ -167,7 +167,8 @@ fn a_bench_far_field_fixes_the_blocks_beyond_it_and_is_refused_inside_the_indent
         active_radius_m: Some(2.0),
         ..Default::default()
     };
-    let b = keelsim::bench::saved_state_timing(&path, 0, 1, 1, &setting).unwrap();
+    let w = keelsim::bench::saved_state(&path, &setting).unwrap();
+    let b = keelsim::bench::saved_state_timing(&path, w, 0, 1, 1).unwrap();
     assert!(b.fixed > 0 && b.fixed < b.blocks, "{b}");
     assert_eq!(
         b.fixed,
