@@ -180,6 +180,23 @@ fn a_bench_far_field_fixes_the_blocks_beyond_it_and_is_refused_inside_the_indent
     let (code, err) = one_step_bench(&p, &["--active-radius-m", "0.5"]);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains(&p) && err.contains("indenter of radius 0.95 m"), "{err}");
+    // Refused before anything is timed: not a line of the kernel's timings is printed.
+    let out = Command::new(env!("CARGO_BIN_EXE_keelsim"))
+        .args([
+            "bench",
+            "--blocks",
+            "--kernel-samples",
+            "1",
+            "--state",
+            &p,
+            "--active-radius-m",
+            "0.5",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the keelsim binary runs");
+    let printed = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.code() == Some(1) && printed.is_empty(), "{printed}");
     let (code, err) = keelsim(&["bench", "--blocks", "--state", &p, "--active-radius-m=0"]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("--active-radius-m") && err.contains("> 0"), "{err}");
