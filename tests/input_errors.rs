@@ -11,12 +11,19 @@ const QUICK_RUBBLE: &str = "validation/quick_case/rubble.json";
 
 /// Runs the keelsim binary; returns (exit code, stderr).
 fn keelsim(args: &[&str]) -> (Option<i32>, String) {
+    let (code, _, err) = keelsim_output(args);
+    (code, err)
+}
+
+/// Runs the keelsim binary; returns (exit code, stdout, stderr).
+fn keelsim_output(args: &[&str]) -> (Option<i32>, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_keelsim"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("the keelsim binary runs");
-    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    (out.status.code(), text(&out.stdout), text(&out.stderr))
 }
 
 #[test]
@@ -124,8 +131,9 @@ fn a_punch_from_an_inconsistent_state_exits_non_zero_naming_the_file() {
     assert!(err.contains(&p) && err.contains("boundary_torque"), "{err}");
 }
 
-/// `keelsim bench` of one step of the saved state `path` and no packed rubble, with `extra`.
-fn one_step_bench(path: &str, extra: &[&str]) -> (Option<i32>, String) {
+/// `keelsim bench` of one step of the saved state `path` and no packed rubble, with `extra`;
+/// returns (exit code, stdout, stderr).
+fn one_step_bench(path: &str, extra: &[&str]) -> (Option<i32>, String, String) {
     let mut args = vec![
         "bench",
         "--blocks",
@@ -138,14 +146,14 @@ fn one_step_bench(path: &str, extra: &[&str]) -> (Option<i32>, String) {
     ];
     args.extend(["--state", path]);
     args.extend(extra);
-    keelsim(&args)
+    keelsim_output(&args)
 }
 
 #[test]
 fn a_bench_of_a_state_that_turns_unstable_exits_non_zero_naming_it() {
     let path = edited_state("bench", |v| v["numerics"]["dt"] = 0.05.into());
     let p = path.display().to_string();
-    let (code, err) = one_step_bench(&p, &[]);
+    let (code, _, err) = one_step_bench(&p, &[]);
     let _ = std::fs::remove_file(&path);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains(&p) && err.contains("unstable"), "{err}");
@@ -177,26 +185,11 @@ fn a_bench_far_field_fixes_the_blocks_beyond_it_and_is_refused_inside_the_indent
     );
     // The quick case's indenter has a radius of 0.95 m.
     let p = path.display().to_string();
-    let (code, err) = one_step_bench(&p, &["--active-radius-m", "0.5"]);
+    // Refused before anything is timed: not a line of the kernel's timings is printed.
+    let (code, printed, err) = one_step_bench(&p, &["--active-radius-m", "0.5"]);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains(&p) && err.contains("indenter of radius 0.95 m"), "{err}");
-    // Refused before anything is timed: not a line of the kernel's timings is printed.
-    let out = Command::new(env!("CARGO_BIN_EXE_keelsim"))
-        .args([
-            "bench",
-            "--blocks",
-            "--kernel-samples",
-            "1",
-            "--state",
-            &p,
-            "--active-radius-m",
-            "0.5",
-        ])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the keelsim binary runs");
-    let printed = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.code() == Some(1) && printed.is_empty(), "{printed}");
+    assert!(printed.is_empty(), "{printed}");
     let (code, err) = keelsim(&["bench", "--blocks", "--state", &p, "--active-radius-m=0"]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("--active-radius-m") && err.contains("> 0"), "{err}");
