@@ -7,7 +7,7 @@
 #   benches/engines.sh [ROUNDS] [THREADS] [SCENARIO RUBBLE DELTA_MM]
 #
 # Defaults: ROUNDS = 3, THREADS = 2 (rapier runs on one thread whatever the setting), and the
-# reduced keel_1p2m rubble (scenarios/quick.toml, validation/quick_case/rubble.json, 206
+# reduced keel_1p2m rubble (scenarios/quick.toml, validation/rubbles/keel_1p2m/rubble.json, 206
 # blocks) to 60 mm. At full scale, e.g.
 #   benches/engines.sh 2 2 scenarios/full_scale/depth_2p5m.toml \
 #       validation/runs/depth_2p5m/generate/rubble.json 100
@@ -17,7 +17,7 @@ cd "$(dirname "$0")/.."
 rounds=${1:-3}
 threads=${2:-2}
 scenario=${3:-scenarios/quick.toml}
-rubble=${4:-validation/quick_case/rubble.json}
+rubble=${4:-validation/rubbles/keel_1p2m/rubble.json}
 delta_mm=${5:-60}
 [[ "$delta_mm" =~ ^[1-9][0-9]*$ ]] || { echo "engines.sh: DELTA_MM must be a whole number of mm ≥ 1, got '$delta_mm'" >&2; exit 2; }
 [[ -e "$rubble" || -e "$rubble.gz" ]] || { echo "engines.sh: no saved rubble $rubble" >&2; exit 2; }

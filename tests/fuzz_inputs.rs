@@ -182,7 +182,7 @@ fn mutate_json(v: &mut serde_json::Value, rng: &mut ChaCha8Rng) {
 
 #[test]
 fn mutated_saved_states_give_errors_not_panics() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/quick_case/rubble.json");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/rubbles/keel_1p2m/rubble.json");
     let text = std::fs::read_to_string(&path).unwrap();
     let state: serde_json::Value = serde_json::from_str(&text).unwrap();
     let file = std::env::temp_dir().join(format!("keelsim_fuzz_state_{}.json", std::process::id()));

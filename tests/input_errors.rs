@@ -7,7 +7,7 @@ use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
 
-const QUICK_RUBBLE: &str = "validation/quick_case/rubble.json";
+const QUICK_RUBBLE: &str = "validation/rubbles/keel_1p2m/rubble.json";
 
 /// Runs the keelsim binary; returns (exit code, stderr).
 fn keelsim(args: &[&str]) -> (Option<i32>, String) {

@@ -26,7 +26,7 @@
 //! [[rubbles]]
 //! name = "keel_1p2m"
 //! scenario = "../scenarios/quick.toml"
-//! rubble = "quick_case/rubble.json"      # optional: punch this saved rubble instead of generating
+//! rubble = "rubbles/keel_1p2m/rubble.json"  # optional: punch this saved rubble instead of generating
 //! overrides = { rubble = { seed = 2 } }   # optional: scenario keys replaced for this rubble
 //! existing_runs = { "0.3" = "runs/x" }    # optional: a native punch of this rubble already run
 //! frictions = [0.1, 0.3, 0.6]             # optional: this rubble's μ (default: the manifest's)
