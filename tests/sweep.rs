@@ -519,7 +519,9 @@ fn tradeoff_sweep_measures_error_and_cost_on_a_tiny_rubble() {
         &one_rubble_manifest(
             "to",
             "tradeoff",
-            "reference_variant = \"dt_half\"\n",
+            // Bounds far below any change of the numerics: only the reference is within
+            // them, and the report names each other variant beyond them with its worst run.
+            "reference_variant = \"dt_half\"\nquick_look_error = 1e-9\npaper_error = 1e-9\n",
             r#"
 [[variants]]
 name = "dt_half"
@@ -560,7 +562,15 @@ overrides = { numerics = { slip_epsilon_m_s = 2.0e-3 }, punch = { resettle_s = 0
         .find(|l| l.starts_with("| a | slip_2e-3 |"))
         .unwrap_or_else(|| panic!("{md}"));
     assert!(slip.contains("| 2e-3 |"), "v_ε column: {slip}");
-    assert!(md.contains("- quick look: `a / "), "{md}");
+    assert!(md.contains("- quick look: `a / dt_half` ("), "{md}");
+    let quick = md.lines().find(|l| l.starts_with("- quick look:")).unwrap();
+    for v in ["base", "active_0p8m", "slip_2e-3"] {
+        assert!(
+            quick.contains(&format!("`{v}` (")) && quick.contains("on a at μ = 0.3)"),
+            "{quick}"
+        );
+    }
+    assert!(quick.contains("; beyond the bound: "), "{quick}");
     assert!(dir.join("to_cost.svg").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -153,9 +153,22 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let pick = |bound: f64| {
         let mut best: Option<(f64, f64, String, usize)> = None;
         let mut waiting: Vec<String> = Vec::new();
+        let mut beyond: Vec<String> = Vec::new();
         for v in &variants {
             let runs: Vec<_> = picks.iter().filter(|p| p.3.case.variant == *v).collect();
             let worst = runs.iter().map(|p| p.2).fold(0.0, f64::max);
+            if worst > bound {
+                let w = runs
+                    .iter()
+                    .find(|p| p.2 == worst)
+                    .expect("the worst is one of the runs");
+                beyond.push(format!(
+                    "`{v}` ({:.1} % on {} at μ = {})",
+                    100.0 * worst,
+                    w.3.case.rubble,
+                    w.3.case.friction
+                ));
+            }
             if let Some(n) = unfinished(v) {
                 if worst <= bound {
                     waiting.push(format!(
@@ -199,7 +212,12 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             };
             format!("`{label}` ({cost}, at most {:.1} % off{over})", 100.0 * worst)
         });
-        chosen + &waiting
+        let beyond = if beyond.is_empty() {
+            String::new()
+        } else {
+            format!("; beyond the bound: {}", beyond.join(", "))
+        };
+        chosen + &waiting + &beyond
     };
     let (quick_look, paper) = (
         m.quick_look_error.unwrap_or(QUICK_LOOK_ERROR),
