@@ -564,13 +564,17 @@ overrides = { numerics = { slip_epsilon_m_s = 2.0e-3 }, punch = { resettle_s = 0
     assert!(slip.contains("| 2e-3 |"), "v_ε column: {slip}");
     assert!(md.contains("- quick look: `a / dt_half` ("), "{md}");
     let quick = md.lines().find(|l| l.starts_with("- quick look:")).unwrap();
+    let (_, beyond) = quick
+        .split_once("; beyond the bound: ")
+        .unwrap_or_else(|| panic!("{quick}"));
     for v in ["base", "active_0p8m", "slip_2e-3"] {
-        assert!(
-            quick.contains(&format!("`{v}` (")) && quick.contains("on a at μ = 0.3)"),
-            "{quick}"
-        );
+        // Each variant with its own worst run: "`v` (X.X % on a at μ = 0.3)".
+        let (_, after) = beyond
+            .split_once(&format!("`{v}` ("))
+            .unwrap_or_else(|| panic!("{v}: {quick}"));
+        let entry = after.split(')').next().unwrap();
+        assert!(entry.ends_with(" % on a at μ = 0.3"), "{v}: {entry}");
     }
-    assert!(quick.contains("; beyond the bound: "), "{quick}");
     assert!(dir.join("to_cost.svg").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

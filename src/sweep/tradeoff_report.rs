@@ -156,27 +156,26 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let mut beyond: Vec<String> = Vec::new();
         for v in &variants {
             let runs: Vec<_> = picks.iter().filter(|p| p.3.case.variant == *v).collect();
-            let worst = runs.iter().map(|p| p.2).fold(0.0, f64::max);
+            let worst_run = runs
+                .iter()
+                .max_by(|a, b| a.2.total_cmp(&b.2))
+                .expect("a variant of the picks has runs");
+            let worst = worst_run.2;
             if worst > bound {
-                let w = runs
-                    .iter()
-                    .find(|p| p.2 == worst)
-                    .expect("the worst is one of the runs");
                 beyond.push(format!(
                     "`{v}` ({:.1} % on {} at μ = {})",
                     100.0 * worst,
-                    w.3.case.rubble,
-                    w.3.case.friction
+                    worst_run.3.case.rubble,
+                    worst_run.3.case.friction
                 ));
+                continue;
             }
             if let Some(n) = unfinished(v) {
-                if worst <= bound {
-                    waiting.push(format!(
-                        "`{v}` ({} of {n} runs, at most {:.1} % off so far)",
-                        runs.len(),
-                        100.0 * worst
-                    ));
-                }
+                waiting.push(format!(
+                    "`{v}` ({} of {n} runs, at most {:.1} % off so far)",
+                    runs.len(),
+                    100.0 * worst
+                ));
                 continue;
             }
             let cost = runs
@@ -184,7 +183,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 .map(|p| if by_work { p.1.unwrap_or(f64::NAN) } else { p.0 })
                 .sum::<f64>()
                 / runs.len() as f64;
-            if worst > bound || best.as_ref().is_some_and(|b| b.0 <= cost) {
+            if best.as_ref().is_some_and(|b| b.0 <= cost) {
                 continue;
             }
             let label = if runs.iter().all(|p| p.3.case.rubble == runs[0].3.case.rubble) {
@@ -194,11 +193,6 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             };
             best = Some((cost, worst, label, runs.len()));
         }
-        let waiting = if waiting.is_empty() {
-            String::new()
-        } else {
-            format!("; within the bound so far but with runs to go: {}", waiting.join(", "))
-        };
         let chosen = best.map_or("none of the variants".to_string(), |(cost, worst, label, n)| {
             let cost = if by_work {
                 format!("{cost:.3e} clippings per simulated s")
@@ -212,12 +206,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             };
             format!("`{label}` ({cost}, at most {:.1} % off{over})", 100.0 * worst)
         });
-        let beyond = if beyond.is_empty() {
-            String::new()
-        } else {
-            format!("; beyond the bound: {}", beyond.join(", "))
-        };
-        chosen + &waiting + &beyond
+        chosen + &listed("within the bound so far but with runs to go", &waiting) + &listed("beyond the bound", &beyond)
     };
     let (quick_look, paper) = (
         m.quick_look_error.unwrap_or(QUICK_LOOK_ERROR),
@@ -366,5 +355,14 @@ fn stages_section(md: &mut String, rows: &[Finished]) {
             share(wall - st.total()),
             1.0 / outside
         );
+    }
+}
+
+/// `"; LABEL: a, b"` after a pick, or nothing when there are no items.
+fn listed(label: &str, items: &[String]) -> String {
+    if items.is_empty() {
+        String::new()
+    } else {
+        format!("; {label}: {}", items.join(", "))
     }
 }
