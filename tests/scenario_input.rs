@@ -483,3 +483,35 @@ fn bad_bond_keys_are_refused_naming_the_key_and_what_is_allowed() {
     let (w, _) = sc.build("two.toml").unwrap();
     assert_eq!(w.bonds.as_ref().unwrap().bonds.len(), 1);
 }
+
+/// Every `.toml` under `dir`, depth first, sorted.
+fn toml_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut entries: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    entries.sort();
+    let mut files = Vec::new();
+    for path in entries {
+        if path.is_dir() {
+            files.extend(toml_files(&path));
+        } else if path.extension().is_some_and(|e| e == "toml") {
+            files.push(path);
+        }
+    }
+    files
+}
+
+#[test]
+fn every_shipped_scenario_passes_its_checks() {
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios"));
+    let files = toml_files(dir);
+    assert!(files.len() >= 10, "{files:?}");
+    for path in &files {
+        let file = path.display().to_string();
+        let sc = Scenario::load(path).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let numerics = sc.numerics(&file).unwrap_or_else(|e| panic!("{file}: {e}"));
+        sc.physics(&file).unwrap_or_else(|e| panic!("{file}: {e}"));
+        sc.boundaries(&file, &numerics)
+            .unwrap_or_else(|e| panic!("{file}: {e}"));
+        sc.punch_settings(&file).unwrap_or_else(|e| panic!("{file}: {e}"));
+        sc.bonds(&file).unwrap_or_else(|e| panic!("{file}: {e}"));
+    }
+}
