@@ -579,6 +579,47 @@ overrides = { numerics = { slip_epsilon_m_s = 2.0e-3 }, punch = { resettle_s = 0
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A control variant (the reference's Δt changed by a rounding's worth, so that it re-settles
+/// as a tier does) is tabled and its error listed as the scatter to read the tiers against,
+/// but never picked, though with these bounds it is within both and as cheap as the reference.
+#[test]
+fn tradeoff_report_lists_a_control_but_never_picks_it() {
+    let (dir, manifest) = sweep_folder(
+        "tc",
+        &one_rubble_manifest(
+            "tc",
+            "tradeoff",
+            "quick_look_error = 0.9\npaper_error = 0.9\n",
+            r#"
+[[variants]]
+name = "resettled"
+control = true
+overrides = { numerics = { dt_s = 2.0000001e-4 }, punch = { resettle_s = 0.05 } }
+"#,
+        ),
+    );
+    let done = keelsim::sweep::run(&manifest, &Control::default(), true, 1, &[]).unwrap();
+    assert_eq!(done.len(), 2);
+    assert_eq!(done[1].summary.dt_s, 2.0000001e-4);
+    let md = std::fs::read_to_string(dir.join("tc.md")).unwrap();
+    assert!(md.lines().any(|l| l.starts_with("| a | resettled |")), "{md}");
+    for line in md
+        .lines()
+        .filter(|l| l.starts_with("- quick look:") || l.starts_with("- paper:"))
+    {
+        assert!(line.contains("`a / base`") && !line.contains("resettled"), "{line}");
+    }
+    let controls = md
+        .lines()
+        .find(|l| l.starts_with("- controls, never picked"))
+        .unwrap_or_else(|| panic!("{md}"));
+    assert!(
+        controls.contains("`resettled` ") && controls.ends_with(" on a at μ = 0.3"),
+        "{controls}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Modelling choices (`report = "sensitivity"`): the sheet's μ and the indenter speed of a
 /// punch scenario reach the punch of a saved rubble (they used to come from the saved state,
 /// which gave the base run's numbers bit for bit), and the report measures them against base.

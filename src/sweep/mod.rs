@@ -38,6 +38,8 @@
 //! frictions = [0.3]
 //! rubbles = ["keel_1p2m"]
 //! overrides = { rapier = { dt_s = 1.0e-3, substeps = 16 } }
+//! control = true                          # tradeoff only, optional: a control (the
+//!                                         # numerics' own scatter), tabled but never picked
 //! ```
 //! Run folders: `<manifest dir>/runs/<rubble>/generate` and
 //! `<manifest dir>/runs/<rubble>/<engine>-<variant>-mu<μ>`; so the manifest's, the rubbles'
@@ -210,6 +212,11 @@ pub struct Variant {
     pub rubbles: Option<Vec<String>>,
     #[serde(default)]
     pub overrides: Option<toml::Table>,
+    /// Tradeoff report: a control, not a setting to choose (e.g. the reference's numerics
+    /// changed by a rounding's worth, so that it re-settles as the tiers do): its errors are
+    /// the scatter the tiers' errors are read against, and it is never picked.
+    #[serde(default)]
+    pub control: bool,
 }
 
 /// One punch of the ensemble.
@@ -336,6 +343,24 @@ impl Manifest {
         if names.windows(2).any(|w| w[0] == w[1]) {
             return Err(format!("{f}: [[rubbles]] names must be distinct"));
         }
+        let reference = m.reference_variant.as_deref().unwrap_or("base");
+        let references: Vec<&str> = std::iter::once(reference)
+            .chain(m.rubbles.iter().filter_map(|r| r.reference_variant.as_deref()))
+            .collect();
+        for v in m.variants.iter().filter(|v| v.control) {
+            if m.report != "tradeoff" && m.report != "none" {
+                return Err(format!(
+                    "{f}: variant {}: control = true: allowed only with report = \"tradeoff\" or \"none\" (this is \"{}\")",
+                    v.name, m.report
+                ));
+            }
+            if references.contains(&v.name.as_str()) {
+                return Err(format!(
+                    "{f}: variant {}: control = true: the reference variant cannot be a control",
+                    v.name
+                ));
+            }
+        }
         for v in &m.variants {
             for r in v.rubbles.iter().flatten() {
                 if !names.contains(&r.as_str()) {
@@ -354,6 +379,7 @@ impl Manifest {
                 frictions: None,
                 rubbles: None,
                 overrides: None,
+                control: false,
             }]
         } else {
             self.variants.clone()
@@ -1056,6 +1082,23 @@ mod tests {
         assert!(Manifest::load(&p).unwrap_err().contains("friction 3"));
         std::fs::write(&p, format!("{base}[[variants]]\nname = \"v\"\nrubbles = [\"nope\"]\n")).unwrap();
         assert!(Manifest::load(&p).unwrap_err().contains("no rubble named \"nope\""));
+        // A control is for the tradeoff report, and is not its reference.
+        std::fs::write(
+            &p,
+            format!("report = \"table2\"\n{base}[[variants]]\nname = \"v\"\ncontrol = true\n"),
+        )
+        .unwrap();
+        assert!(Manifest::load(&p)
+            .unwrap_err()
+            .contains("variant v: control = true: allowed only with"));
+        std::fs::write(
+            &p,
+            format!("report = \"tradeoff\"\n{base}[[variants]]\nname = \"base\"\ncontrol = true\n"),
+        )
+        .unwrap();
+        assert!(Manifest::load(&p)
+            .unwrap_err()
+            .contains("the reference variant cannot be a control"));
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

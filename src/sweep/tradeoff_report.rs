@@ -58,8 +58,17 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         md,
         "|---|---|---|---|---|---|---|---|---|{held_rule}---|---|---|---|---|---|"
     );
-    // (wall s per simulated s, clippings per simulated s if counted, |τ error|, the run)
-    let mut picks: Vec<(f64, Option<f64>, f64, &Finished)> = Vec::new();
+    // (wall s per simulated s, clippings per simulated s if counted, |τ error|, the run, the
+    // reference's run of the same case)
+    let mut picks: Vec<(f64, Option<f64>, f64, &Finished, &Finished)> = Vec::new();
+    let controls: Vec<&str> = m
+        .variants
+        .iter()
+        .filter(|v| v.control)
+        .map(|v| v.name.as_str())
+        .collect();
+    // (the control's run, its signed τ_δ0 error)
+    let mut control_runs: Vec<(&Finished, f64)> = Vec::new();
     for f in rows {
         let s = &f.summary;
         let own = m
@@ -92,8 +101,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             .map_or((0, 0), |p| (p.fixed_blocks, p.element_pair_tests));
         let sim = punch_simulated_s(s);
         let work_rate = (work > 0 && sim > 0.0).then(|| work as f64 / sim);
-        if err.is_finite() && c.is_finite() {
-            picks.push((c, work_rate, err.abs(), f));
+        if controls.contains(&f.case.variant.as_str()) {
+            control_runs.push((f, err));
+        } else if let Some(r) = refr.filter(|_| err.is_finite() && c.is_finite()) {
+            picks.push((c, work_rate, err.abs(), f, r));
         }
         let work = work_rate.map_or("–".into(), |w| format!("{w:.3e}"));
         let held_cells = if any_held {
@@ -135,8 +146,10 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     } else {
         picks.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
-    // A variant qualifies when every one of its runs (rubbles, μ) is within the bound; its
-    // cost is the mean over its runs, so that one cheap run does not speak for the others.
+    // A variant qualifies when every one of its runs (rubbles, μ) is within the bound. Its
+    // cost is taken against the reference's on the same runs (the mean of the ratios), so
+    // that a variant run only on a cheap rubble does not look cheaper than one run on all;
+    // the mean of its own costs is what the text quotes.
     let mut variants: Vec<&str> = Vec::new();
     for p in &picks {
         if !variants.contains(&p.3.case.variant.as_str()) {
@@ -151,7 +164,7 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         (picks.iter().filter(|p| p.3.case.variant == v).count() < n).then_some(n)
     };
     let pick = |bound: f64| {
-        let mut best: Option<(f64, f64, String, usize)> = None;
+        let mut best: Option<(f64, f64, f64, String, usize)> = None;
         let mut waiting: Vec<String> = Vec::new();
         let mut beyond: Vec<String> = Vec::new();
         for v in &variants {
@@ -178,12 +191,19 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 ));
                 continue;
             }
-            let cost = runs
-                .iter()
-                .map(|p| if by_work { p.1.unwrap_or(f64::NAN) } else { p.0 })
-                .sum::<f64>()
-                / runs.len() as f64;
-            if best.as_ref().is_some_and(|b| b.0 <= cost) {
+            let of = |f: &Finished| {
+                let sim = punch_simulated_s(&f.summary);
+                let work = f.summary.punch.as_ref().map_or(0, |p| p.element_pair_tests);
+                if by_work {
+                    work as f64 / sim
+                } else {
+                    cost(f)
+                }
+            };
+            let n = runs.len() as f64;
+            let cost = runs.iter().map(|p| of(p.3)).sum::<f64>() / n;
+            let ratio = runs.iter().map(|p| of(p.3) / of(p.4)).sum::<f64>() / n;
+            if !ratio.is_finite() || best.as_ref().is_some_and(|b| b.0 <= ratio) {
                 continue;
             }
             let label = if runs.iter().all(|p| p.3.case.rubble == runs[0].3.case.rubble) {
@@ -191,13 +211,13 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             } else {
                 v.to_string()
             };
-            best = Some((cost, worst, label, runs.len()));
+            best = Some((ratio, cost, worst, label, runs.len()));
         }
-        let chosen = best.map_or("none of the variants".to_string(), |(cost, worst, label, n)| {
+        let chosen = best.map_or("none of the variants".to_string(), |(ratio, cost, worst, label, n)| {
             let cost = if by_work {
-                format!("{cost:.3e} clippings per simulated s")
+                format!("{cost:.3e} clippings per simulated s, {ratio:.2}× the reference's on the same runs")
             } else {
-                format!("{cost:.1} s per simulated s")
+                format!("{cost:.1} s per simulated s, {ratio:.2}× the reference's on the same runs")
             };
             let over = if n > 1 {
                 format!(" over its {n} runs")
@@ -215,7 +235,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
     let _ = writeln!(md, "\n## Picks\n");
     let _ = writeln!(
         md,
-        "The rule: the cheapest variant whose τ_δ0 is within {:.0} % of the reference on every \
+        "The rule: the cheapest variant (its cost over the reference's on the same runs, averaged) \
+         whose τ_δ0 is within {:.0} % of the reference on every \
          run for a quick look, within {:.0} % for a paper (well inside the ±20 % rubble-to-rubble scatter, so \
          that the ensemble, not the numerics, sets the error bars).\n",
         100.0 * quick_look,
@@ -251,7 +272,28 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         );
     }
     let _ = writeln!(md, "- quick look: {}", pick(quick_look));
-    let _ = writeln!(md, "- paper: {}\n", pick(paper));
+    let _ = writeln!(md, "- paper: {}", pick(paper));
+    if !control_runs.is_empty() {
+        let runs: Vec<String> = control_runs
+            .iter()
+            .map(|(f, err)| {
+                format!(
+                    "`{}` {} on {} at μ = {}",
+                    f.case.variant,
+                    percent(Some(*err)),
+                    f.case.rubble,
+                    f.case.friction
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            md,
+            "- controls, never picked (the reference's own scatter, which a tier's error is read \
+             against): τ_δ0 {}",
+            runs.join("; ")
+        );
+    }
+    let _ = writeln!(md);
     // One colour per knob (the variant name up to its first '_': dt, penalty, damping, …;
     // another rubble's runs in their own), each point tagged with the rest of its name.
     // Cost as the picks take it; the reference itself (error 0) has no place on the log scale.
