@@ -1083,22 +1083,15 @@ mod tests {
         std::fs::write(&p, format!("{base}[[variants]]\nname = \"v\"\nrubbles = [\"nope\"]\n")).unwrap();
         assert!(Manifest::load(&p).unwrap_err().contains("no rubble named \"nope\""));
         // A control is for the tradeoff report, and is not its reference.
-        std::fs::write(
-            &p,
-            format!("report = \"table2\"\n{base}[[variants]]\nname = \"v\"\ncontrol = true\n"),
-        )
-        .unwrap();
-        assert!(Manifest::load(&p)
-            .unwrap_err()
-            .contains("variant v: control = true: allowed only with"));
-        std::fs::write(
-            &p,
-            format!("report = \"tradeoff\"\n{base}[[variants]]\nname = \"base\"\ncontrol = true\n"),
-        )
-        .unwrap();
-        assert!(Manifest::load(&p)
-            .unwrap_err()
-            .contains("the reference variant cannot be a control"));
+        for (report, variant, want) in [
+            ("table2", "v", "variant v: control = true: allowed only with"),
+            ("tradeoff", "base", "the reference variant cannot be a control"),
+        ] {
+            let text = format!("report = \"{report}\"\n{base}[[variants]]\nname = \"{variant}\"\ncontrol = true\n");
+            std::fs::write(&p, text).unwrap();
+            let e = Manifest::load(&p).unwrap_err();
+            assert!(e.contains(want), "{e}");
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -19,6 +19,13 @@ fn cost(f: &Finished) -> f64 {
     f.summary.punch.as_ref().map_or(f64::NAN, |p| p.wall_time_s / sim)
 }
 
+/// Face–element clippings per simulated second, if the run counted them.
+fn work_rate(f: &Finished) -> Option<f64> {
+    let sim = punch_simulated_s(&f.summary);
+    let work = f.summary.punch.as_ref().map_or(0, |p| p.element_pair_tests);
+    (work > 0 && sim > 0.0).then(|| work as f64 / sim)
+}
+
 /// Writes `<root>/<name>.md` and `<root>/<name>_cost.svg`.
 pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &str) -> Result<(), String> {
     let reference = m.reference_variant.clone().unwrap_or_else(|| "base".into());
@@ -95,12 +102,9 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         // τ_δ0 is what Table 2 compares; it also carries the keel geometry (h_δ0).
         let err = rel(s.tau_delta0_pa, refr.and_then(|r| r.summary.tau_delta0_pa));
         let c = cost(f);
-        let (fixed, work) = s
-            .punch
-            .as_ref()
-            .map_or((0, 0), |p| (p.fixed_blocks, p.element_pair_tests));
+        let fixed = s.punch.as_ref().map_or(0, |p| p.fixed_blocks);
         let sim = punch_simulated_s(s);
-        let work_rate = (work > 0 && sim > 0.0).then(|| work as f64 / sim);
+        let work_rate = work_rate(f);
         if controls.contains(&f.case.variant.as_str()) {
             control_runs.push((f, err));
         } else if let Some(r) = refr.filter(|_| err.is_finite() && c.is_finite()) {
@@ -192,10 +196,8 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 continue;
             }
             let of = |f: &Finished| {
-                let sim = punch_simulated_s(&f.summary);
-                let work = f.summary.punch.as_ref().map_or(0, |p| p.element_pair_tests);
                 if by_work {
-                    work as f64 / sim
+                    work_rate(f).unwrap_or(f64::NAN)
                 } else {
                     cost(f)
                 }
