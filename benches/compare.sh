@@ -4,8 +4,8 @@
 #
 #   benches/compare.sh BASE_REV [STATE] [ROUNDS] [THREADS]
 #
-# BASE_REV is built in a git worktree under target/compare/ (kept, so a second call only
-# rebuilds what changed); the working tree is built with `cargo build --release`. Each round
+# BASE_REV is built in a git worktree under target/compare/ (benches/base_build.sh); the
+# working tree with `cargo build --release`. Each round
 # runs `keelsim bench --blocks --state STATE --threads THREADS` with the base binary, then
 # with the new one, and reads the "median step N ms" of each (the median of that run's
 # timing windows). The ratio base/new is taken round by round, so a drift of the machine's
@@ -20,21 +20,8 @@ threads=${4:-2}
 [[ -e "$state" || -e "$state.gz" ]] || { echo "compare.sh: no saved state $state" >&2; exit 2; }
 [[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "compare.sh: ROUNDS must be a whole number ≥ 1, got '$rounds'" >&2; exit 2; }
 
-tree=target/compare/base
-git rev-parse --verify --quiet "$base_rev^{commit}" >/dev/null || { echo "compare.sh: '$base_rev' is not a commit" >&2; exit 2; }
-if [[ -d "$tree" ]]; then
-  git -C "$tree" checkout --quiet --detach "$base_rev"
-else
-  mkdir -p target/compare
-  git worktree prune
-  git worktree add --quiet --detach "$tree" "$base_rev"
-fi
-echo "building $base_rev ($(git rev-parse --short "$base_rev")) in $tree" >&2
-(cd "$tree" && CARGO_TARGET_DIR="$PWD/../target" cargo build --release --quiet)
-echo "building the working tree" >&2
-cargo build --release --quiet
-base_bin=target/compare/target/release/keelsim
-new_bin=target/release/keelsim
+source benches/base_build.sh
+build_base "$base_rev" compare.sh
 
 step_ms() { # binary -> the saved state's median step (ms)
   "$1" bench --blocks --kernel-samples 1 --threads "$threads" --state "$state" \
