@@ -167,10 +167,17 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         let n = planned.iter().filter(|c| c.variant == v).count();
         (picks.iter().filter(|p| p.3.case.variant == v).count() < n).then_some(n)
     };
+    // The largest τ_δ0 error of a control: what the reference itself moves by when its
+    // rubble is formed again, below which one run per case cannot tell a tier from it.
+    let scatter = control_runs
+        .iter()
+        .filter(|c| c.1.is_finite())
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
     let pick = |bound: f64| {
         let mut best: Option<(f64, f64, f64, String, usize)> = None;
         let mut waiting: Vec<String> = Vec::new();
         let mut beyond: Vec<String> = Vec::new();
+        let mut unresolved: Vec<String> = Vec::new();
         for v in &variants {
             let runs: Vec<_> = picks.iter().filter(|p| p.3.case.variant == *v).collect();
             let worst_run = runs
@@ -178,13 +185,18 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 .max_by(|a, b| a.2.total_cmp(&b.2))
                 .expect("a variant of the picks has runs");
             let worst = worst_run.2;
-            if worst > bound {
-                beyond.push(format!(
+            let verdict = verdict(worst, bound, scatter.map(|c| c.1.abs()));
+            if verdict != Verdict::Within {
+                let item = format!(
                     "`{v}` ({:.1} % on {} at μ = {})",
                     100.0 * worst,
                     worst_run.3.case.rubble,
                     worst_run.3.case.friction
-                ));
+                );
+                match verdict {
+                    Verdict::WithinScatter => unresolved.push(item),
+                    _ => beyond.push(item),
+                }
                 continue;
             }
             if let Some(n) = unfinished(v) {
@@ -228,7 +240,19 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
             };
             format!("`{label}` ({cost}, at most {:.1} % off{over})", 100.0 * worst)
         });
-        chosen + &listed("within the bound so far but with runs to go", &waiting) + &listed("beyond the bound", &beyond)
+        let unresolved_label = scatter.map_or(String::new(), |(f, err)| {
+            format!(
+                "beyond the bound, but not beyond a control's error ({:.1} % on {} at μ = {}), \
+                 so these runs cannot tell them from the reference",
+                100.0 * err.abs(),
+                f.case.rubble,
+                f.case.friction
+            )
+        });
+        chosen
+            + &listed("within the bound so far but with runs to go", &waiting)
+            + &listed(&unresolved_label, &unresolved)
+            + &listed("beyond the bound", &beyond)
     };
     let (quick_look, paper) = (
         m.quick_look_error.unwrap_or(QUICK_LOOK_ERROR),
@@ -244,6 +268,16 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
         100.0 * quick_look,
         100.0 * paper
     );
+    if scatter.is_some() {
+        let _ = writeln!(
+            md,
+            "A variant beyond a bound by no more than a control's error (a control is the \
+             reference with numerics that change nothing but the course of its run, so its \
+             error is the reference's own scatter) is listed apart and not picked: with one run \
+             per case its error cannot be told from that scatter, and more runs per case (more \
+             controls, other seeds of the re-forming) would decide it.\n"
+        );
+    }
     if any_held {
         let _ = writeln!(
             md,
@@ -403,10 +437,53 @@ fn stages_section(md: &mut String, rows: &[Finished]) {
 }
 
 /// `"; LABEL: a, b"` after a pick, or nothing when there are no items.
+/// Where a variant's largest |τ_δ0 error| over its runs stands against a pick's bound.
+#[derive(Debug, PartialEq, Eq)]
+enum Verdict {
+    /// Within the bound on every run: the variant may be picked.
+    Within,
+    /// Beyond the bound, but no larger than the largest error of a control (the reference
+    /// with numerics that change nothing but its rubble's re-forming): the runs cannot tell
+    /// the variant's error from the reference's own scatter, so it is not picked either.
+    WithinScatter,
+    /// Beyond both the bound and every control's error.
+    Beyond,
+}
+
+/// `worst` against `bound`, and against `scatter`, the largest |error| of a control if the
+/// manifest has any.
+fn verdict(worst: f64, bound: f64, scatter: Option<f64>) -> Verdict {
+    if worst <= bound {
+        Verdict::Within
+    } else if scatter.is_some_and(|s| worst <= s) {
+        Verdict::WithinScatter
+    } else {
+        Verdict::Beyond
+    }
+}
+
 fn listed(label: &str, items: &[String]) -> String {
     if items.is_empty() {
         String::new()
     } else {
         format!("; {label}: {}", items.join(", "))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{verdict, Verdict};
+
+    #[test]
+    fn an_error_beyond_the_bound_but_within_a_controls_is_unresolved_not_picked() {
+        assert_eq!(verdict(0.009, 0.01, Some(0.023)), Verdict::Within);
+        assert_eq!(verdict(0.01, 0.01, None), Verdict::Within);
+        assert_eq!(verdict(0.017, 0.01, Some(0.023)), Verdict::WithinScatter);
+        assert_eq!(verdict(0.023, 0.01, Some(0.023)), Verdict::WithinScatter);
+        assert_eq!(verdict(0.028, 0.01, Some(0.023)), Verdict::Beyond);
+        assert_eq!(verdict(0.017, 0.01, None), Verdict::Beyond);
+        // A control below the bound changes nothing: within the bound is within it.
+        assert_eq!(verdict(0.005, 0.01, Some(0.002)), Verdict::Within);
+        assert_eq!(verdict(0.02, 0.01, Some(0.002)), Verdict::Beyond);
     }
 }
