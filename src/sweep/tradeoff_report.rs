@@ -185,15 +185,15 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 .max_by(|a, b| a.2.total_cmp(&b.2))
                 .expect("a variant of the picks has runs");
             let worst = worst_run.2;
-            let verdict = verdict(worst, bound, scatter.map(|c| c.1.abs()));
-            if verdict != Verdict::Within {
+            let standing = verdict(worst, bound, scatter.map(|c| c.1.abs()));
+            if standing != Verdict::Within {
                 let item = format!(
                     "`{v}` ({:.1} % on {} at μ = {})",
                     100.0 * worst,
                     worst_run.3.case.rubble,
                     worst_run.3.case.friction
                 );
-                match verdict {
+                match standing {
                     Verdict::WithinScatter => unresolved.push(item),
                     _ => beyond.push(item),
                 }
@@ -436,7 +436,6 @@ fn stages_section(md: &mut String, rows: &[Finished]) {
     }
 }
 
-/// `"; LABEL: a, b"` after a pick, or nothing when there are no items.
 /// Where a variant's largest |τ_δ0 error| over its runs stands against a pick's bound.
 #[derive(Debug, PartialEq, Eq)]
 enum Verdict {
@@ -462,6 +461,7 @@ fn verdict(worst: f64, bound: f64, scatter: Option<f64>) -> Verdict {
     }
 }
 
+/// `"; LABEL: a, b"` after a pick, or nothing when there are no items.
 fn listed(label: &str, items: &[String]) -> String {
     if items.is_empty() {
         String::new()
