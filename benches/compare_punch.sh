@@ -14,6 +14,7 @@
 # a round takes about half an hour. BASE_REV is built as benches/base_build.sh says. Needs
 # python3 to read the summaries. Run it with nothing else on the machine.
 set -euo pipefail
+shopt -s inherit_errexit # a punch that fails inside $(punch …) stops the script
 cd "$(dirname "$0")/.."
 usage="usage: benches/compare_punch.sh BASE_REV [SCENARIO] [RUBBLE] [ROUNDS] [THREADS]"
 base_rev=${1:?$usage}
@@ -44,8 +45,10 @@ PY
 
 ratios=()
 for ((r = 1; r <= rounds; r++)); do
-  read -r bw be bs bt <<<"$(punch "$base_bin" base)"
-  read -r nw ne ns nt <<<"$(punch "$new_bin" new)"
+  base=$(punch "$base_bin" base) # an assignment, so that a failed punch stops the script
+  new=$(punch "$new_bin" new)
+  read -r bw be bs bt <<<"$base"
+  read -r nw ne ns nt <<<"$new"
   ratio=$(awk -v b="$bw" -v n="$nw" 'BEGIN {printf "%.3f", b / n}')
   echo "round $r: base punch $bw s (elapsed $be s, $bs steps, τ_δ0 $bt Pa);" \
     "new punch $nw s (elapsed $ne s, $ns steps, τ_δ0 $nt Pa); ratio $ratio"

@@ -185,18 +185,18 @@ pub fn write(root: &Path, m: &Manifest, rows: &[Finished], command_manifest: &st
                 .max_by(|a, b| a.2.total_cmp(&b.2))
                 .expect("a variant of the picks has runs");
             let worst = worst_run.2;
-            let standing = verdict(worst, bound, scatter.map(|c| c.1.abs()));
-            if standing != Verdict::Within {
-                let item = format!(
+            let list = match verdict(worst, bound, scatter.map(|c| c.1.abs())) {
+                Verdict::Within => None,
+                Verdict::WithinScatter => Some(&mut unresolved),
+                Verdict::Beyond => Some(&mut beyond),
+            };
+            if let Some(list) = list {
+                list.push(format!(
                     "`{v}` ({:.1} % on {} at μ = {})",
                     100.0 * worst,
                     worst_run.3.case.rubble,
                     worst_run.3.case.friction
-                );
-                match standing {
-                    Verdict::WithinScatter => unresolved.push(item),
-                    _ => beyond.push(item),
-                }
+                ));
                 continue;
             }
             if let Some(n) = unfinished(v) {
