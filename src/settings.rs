@@ -22,6 +22,12 @@ pub struct GenerationSettings {
     /// punch's penalty.
     pub penalty: Option<f64>,
     pub dt: Option<f64>,
+    /// Generation-only contact refresh tolerance ε (m; 0: every contact exact while the rubble
+    /// forms, its re-settle included). The refresh changes how contacts are evaluated, not
+    /// their penalty, so the scenario's refresh is switched on after it without a re-settle:
+    /// the rubble is bit for bit the one the scenario without the refresh forms.
+    #[serde(default)]
+    pub contact_refresh: Option<f64>,
     /// Re-settling time with the scenario's numerics after generation-only numerics (s).
     pub resettle: f64,
     /// Compact the formed rubble to this porosity (`experiment::compaction`); None: keep it

@@ -284,6 +284,48 @@ fn generation_only_numerics_are_undone_before_the_rubble_is_saved() {
     assert!(e.contains("rubble.dt_s") && e.contains("critical time step"), "{e}");
 }
 
+#[test]
+fn a_rubble_formed_with_exact_contacts_under_a_refreshed_punch_is_the_exact_rubble() {
+    // rubble.contact_refresh_m = 0 forms the rubble with exact contacts though the scenario
+    // refreshes them, with or without other generation-only numerics (whose re-settle it
+    // covers too); the refresh is then switched on without a re-settle, so the saved blocks
+    // are those of the exact scenario bit for bit, saved with the refresh on. Formed with
+    // the refresh, the same seed gives another rubble (so the comparison can fail).
+    let formed = |text: &str, name: &str| {
+        let dir = tmp(name);
+        let rec = experiment::start(text, "tiny", Plan::Generate, &dir, &Control::default()).unwrap();
+        let state = keelsim::checkpoint::SavedState::load(&dir.join("rubble.json")).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        (state, rec.generation.unwrap().simulated_time)
+    };
+    let poses = |s: &keelsim::checkpoint::SavedState| {
+        s.bodies
+            .iter()
+            .map(|b| (b.position, b.orientation, b.velocity))
+            .collect::<Vec<_>>()
+    };
+    for generation_only in ["", "penalty_n_m2 = 1e6\ndt_s = 5e-4\nresettle_s = 0.1"] {
+        let exact_text = TINY.replace("[rubble]", &format!("[rubble]\n{generation_only}"));
+        let refreshed = exact_text.replace("[numerics]", "[numerics]\ncontact_refresh_m = 1e-4");
+        let (exact, t_exact) = formed(&exact_text, "tiny_formed_exact");
+        let (held, _) = formed(&refreshed, "tiny_formed_refreshed");
+        let (mixed, t_mixed) = formed(
+            &refreshed.replace("[rubble]", "[rubble]\ncontact_refresh_m = 0.0"),
+            "tiny_formed_exact_under_refresh",
+        );
+        assert_eq!(mixed.numerics.contact_refresh.tolerance, 1e-4);
+        assert_eq!(t_mixed, t_exact, "{generation_only}: no re-settle for the refresh");
+        assert!(
+            poses(&mixed) == poses(&exact),
+            "{generation_only}: the exact rubble, bit for bit"
+        );
+        assert!(
+            poses(&held) != poses(&exact),
+            "{generation_only}: the refresh forms another rubble"
+        );
+    }
+}
+
 /// The tiny rubble generated in the folder `name`: (folder, its rubble.json, the μ it formed with).
 fn tiny_rubble(name: &str) -> (std::path::PathBuf, std::path::PathBuf, f64) {
     let gen = tmp(name);

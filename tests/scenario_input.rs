@@ -87,6 +87,14 @@ fn bad_values_name_file_key_value_and_range() {
     let quick = include_str!("../scenarios/quick.toml");
     let e = build_err(&quick.replace("release_fraction = 0.25", "release_fraction = 0.25\nrelease_tries = 0"));
     assert!(e.contains("rubble.release_tries") && e.contains("1 … 1 000 000"), "{e}");
+    let e = build_err(&quick.replace(
+        "release_fraction = 0.25",
+        "release_fraction = 0.25\ncontact_refresh_m = 0.002",
+    ));
+    assert!(
+        e.contains("rubble.contact_refresh_m") && e.contains("0.002") && e.contains("[0, 0.001] m"),
+        "{e}"
+    );
 }
 
 #[test]

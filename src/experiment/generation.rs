@@ -7,6 +7,7 @@ use super::phase::{bar, checkpoint_or_stop, io, open_csv, Control, PhaseError, P
 use super::record::GenerationOutcome;
 use super::run_folder::RunFolder;
 use crate::checkpoint::{self, SavedState};
+use crate::dynamics::params::ContactRefresh;
 use crate::dynamics::Numerics;
 use crate::output::write_vtk_mesh;
 use crate::scene::drag::WaterDrag;
@@ -71,14 +72,21 @@ pub fn generate(
         Some(n) => n,
         None => w.numerics,
     };
-    if resume.is_none() && (g.penalty.is_some() || g.dt.is_some()) {
+    if resume.is_none() && (g.penalty.is_some() || g.dt.is_some() || g.contact_refresh.is_some()) {
         let n = Numerics {
             penalty: g.penalty.unwrap_or(w.numerics.penalty),
             dt: g.dt.unwrap_or(w.numerics.dt),
+            contact_refresh: ContactRefresh {
+                tolerance: g.contact_refresh.unwrap_or(w.numerics.contact_refresh.tolerance),
+                ..w.numerics.contact_refresh
+            },
             ..w.numerics
         };
-        w.set_numerics(n)
-            .map_err(|e| PhaseError::Io(format!("generation numerics (rubble.penalty_n_m2 / rubble.dt_s): {e}")))?;
+        w.set_numerics(n).map_err(|e| {
+            PhaseError::Io(format!(
+                "generation numerics (rubble.penalty_n_m2 / rubble.dt_s / rubble.contact_refresh_m): {e}"
+            ))
+        })?;
     }
     if g.drag_coefficient > 0.0 {
         w.drag = Some(WaterDrag {
@@ -148,9 +156,14 @@ pub fn generate(
         }
     }
     pb.finish();
-    if w.numerics != punch_numerics {
+    // The re-settle keeps the generation's contact refresh: it is part of the forming.
+    let settle_numerics = Numerics {
+        contact_refresh: w.numerics.contact_refresh,
+        ..punch_numerics
+    };
+    if w.numerics != settle_numerics {
         // Back to the scenario's numerics, and let the contacts take its penalty (drag on).
-        w.set_numerics(punch_numerics)
+        w.set_numerics(settle_numerics)
             .map_err(|e| PhaseError::Io(e.to_string()))?;
         let steps = (g.resettle / w.numerics.dt).round() as u64;
         let every = ((0.05 / w.numerics.dt).round() as u64).max(1);
@@ -166,6 +179,12 @@ pub fn generate(
                 generation_row(&mut csv, w, sheet, indenter)?;
             }
         }
+    }
+    if w.numerics != punch_numerics {
+        // The refresh changes how contacts are evaluated, not their penalty: nothing to
+        // re-settle.
+        w.set_numerics(punch_numerics)
+            .map_err(|e| PhaseError::Io(e.to_string()))?;
     }
     csv.flush().map_err(io)?;
     w.drag = None;

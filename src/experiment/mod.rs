@@ -406,9 +406,14 @@ fn continue_plan(
                 let mut w = load()?;
                 settings.friction.get_or_insert(w.numerics.friction);
                 if adopt_numerics(&mut w, setup.numerics, settings.resettle).map_err(other)? {
+                    let how = if settings.resettle > 0.0 {
+                        format!("it re-settled for {} s with the scenario's", settings.resettle)
+                    } else {
+                        "the punch takes the scenario's at once (punch.resettle_s = 0)".to_string()
+                    };
                     eprintln!(
-                        "keelsim: the rubble was saved with other numerics; it re-settled for {} s with the scenario's (dt = {:e} s, s = {:e} N/m², c = {:e} N s/m³, v_ε = {:e} m/s) before the punch",
-                        settings.resettle, w.numerics.dt, w.numerics.penalty, w.numerics.damping, w.numerics.slip_epsilon
+                        "keelsim: the rubble was saved with other numerics; {how} (dt = {:e} s, s = {:e} N/m², c = {:e} N s/m³, v_ε = {:e} m/s, contact refresh ε = {:e} m)",
+                        w.numerics.dt, w.numerics.penalty, w.numerics.damping, w.numerics.slip_epsilon, w.numerics.contact_refresh.tolerance
                     );
                 }
                 let (w, settled) = settle_at_punch_friction(setup, &settings, w, dir, ctl, &mut record)?;

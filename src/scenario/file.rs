@@ -119,6 +119,9 @@ pub struct RubbleSection {
     /// Generation-only time step (s), checked against the critical estimate at the
     /// generation penalty. Default: numerics.dt_s.
     pub dt_s: Option<f64>,
+    /// Generation-only contact refresh tolerance (m; 0: exact contacts while the rubble
+    /// forms, whatever numerics.contact_refresh_m). Default: numerics.contact_refresh_m.
+    pub contact_refresh_m: Option<f64>,
     /// With generation-only numerics: time the settled rubble re-settles with the scenario's
     /// numerics before it is saved (s). Default 0.5.
     pub resettle_s: Option<f64>,

@@ -195,6 +195,18 @@ impl Ctx<'_> {
             Err(self.err(key, v, "must be a finite number ≥ 0"))
         }
     }
+    /// A contact refresh tolerance: in [0, `MAX_CONTACT_REFRESH_M`].
+    fn refresh_tolerance(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() && (0.0..=MAX_CONTACT_REFRESH_M).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(
+                key,
+                v,
+                &format!("must be a number in [0, {MAX_CONTACT_REFRESH_M}] m (0: every contact evaluated exactly at every step)"),
+            ))
+        }
+    }
     fn finite3(&self, key: &str, v: [f64; 3]) -> Result<Vector3<f64>, ScenarioError> {
         if v.iter().all(|x| x.is_finite()) {
             Ok(Vector3::from(v))
@@ -278,14 +290,10 @@ impl Scenario {
             return Err(c.err("numerics.polygon_sides", sides, "must be an integer in [8, 1000]"));
         }
         let dr = d.contact_refresh;
-        let tolerance = n.contact_refresh_m.unwrap_or(dr.tolerance);
-        if !(tolerance.is_finite() && (0.0..=MAX_CONTACT_REFRESH_M).contains(&tolerance)) {
-            return Err(c.err(
-                "numerics.contact_refresh_m",
-                tolerance,
-                &format!("must be a number in [0, {MAX_CONTACT_REFRESH_M}] m (0: every contact evaluated exactly at every step)"),
-            ));
-        }
+        let tolerance = c.refresh_tolerance(
+            "numerics.contact_refresh_m",
+            n.contact_refresh_m.unwrap_or(dr.tolerance),
+        )?;
         let max_steps = n.contact_refresh_max_steps.unwrap_or(dr.max_steps);
         if !(1..=1000).contains(&max_steps) {
             return Err(c.err(
@@ -780,6 +788,10 @@ impl Scenario {
             },
             dt: match r.dt_s {
                 Some(v) => Some(c.positive("rubble.dt_s", v)?),
+                None => None,
+            },
+            contact_refresh: match r.contact_refresh_m {
+                Some(v) => Some(c.refresh_tolerance("rubble.contact_refresh_m", v)?),
                 None => None,
             },
             resettle: c.non_negative("rubble.resettle_s", r.resettle_s.unwrap_or(0.5))?,
