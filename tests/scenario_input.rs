@@ -511,7 +511,7 @@ fn toml_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
 fn every_shipped_scenario_passes_its_checks() {
     let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios"));
     let files = toml_files(dir);
-    // The folder ships 11 scenarios; fewer than 10 found means the walk is broken, not that
+    // The folder ships 12 scenarios; fewer than 10 found means the walk is broken, not that
     // every scenario passed.
     assert!(files.len() >= 10, "{files:?}");
     for path in &files {
