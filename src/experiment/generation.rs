@@ -156,13 +156,14 @@ pub fn generate(
         }
     }
     pb.finish();
-    // The re-settle keeps the generation's contact refresh: it is part of the forming.
+    // The scenario's numerics but the generation's contact refresh: the re-settle is part
+    // of the forming.
     let settle_numerics = Numerics {
         contact_refresh: w.numerics.contact_refresh,
         ..punch_numerics
     };
     if w.numerics != settle_numerics {
-        // Back to the scenario's numerics, and let the contacts take its penalty (drag on).
+        // Let the contacts take the scenario's penalty and time step (drag on).
         w.set_numerics(settle_numerics)
             .map_err(|e| PhaseError::Io(e.to_string()))?;
         let steps = (g.resettle / w.numerics.dt).round() as u64;
